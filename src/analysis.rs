@@ -1,6 +1,7 @@
 //! One design at one pose: build the frame, assemble, solve the lowest modes.
 
 use faer::Mat;
+use std::sync::{Arc, Mutex};
 
 use crate::fe::plan::{AssemblyPlan, PlanWorkspace};
 use crate::fe::{assemble, Assembled, FeError, Triplets};
@@ -118,8 +119,33 @@ pub struct FastModel {
     design: Design,
     mesh: usize,
     plan: AssemblyPlan,
-    symbolic: Symbolic,
+    symbolic: Arc<Symbolic>,
     opts: FastOptions,
+}
+
+/// Symbolic analyses (RCM ordering, envelope, scatter maps) by sparsity pattern. Every design
+/// of the mechanism at one mesh has the same reduced pattern, so an optimisation analyses it
+/// once instead of once per design (about 0.2 ms of the 0.45 ms per-design setup); the
+/// analysis is a function of the pattern alone, so a cached one gives the same bits.
+fn shared_symbolic(k: &SymSparse, m: &SymSparse) -> Result<Arc<Symbolic>, AnalysisError> {
+    static CACHE: Mutex<Vec<Arc<Symbolic>>> = Mutex::new(Vec::new());
+    /// Patterns kept (one per mesh in practice).
+    const KEEP: usize = 8;
+    if let Some(s) = CACHE
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .iter()
+        .find(|s| s.matches(k, m))
+    {
+        return Ok(s.clone());
+    }
+    let s = Arc::new(Symbolic::new(k, m)?);
+    let mut c = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if c.len() >= KEEP {
+        c.remove(0);
+    }
+    c.push(s.clone());
+    Ok(s)
 }
 
 impl FastModel {
@@ -149,7 +175,7 @@ impl FastModel {
         let mech = build(design, Pose::HOME, mesh)?;
         let plan = AssemblyPlan::new(&mech.frame)?;
         let (mut k, mut m) = plan.pattern();
-        let symbolic = Symbolic::new(&k, &m)?;
+        let symbolic = shared_symbolic(&k, &m)?;
         let mut opts = opts;
         if opts.check_mass {
             // M is checked once per design (at the home pose) instead of at every pose: the
@@ -181,7 +207,7 @@ impl FastModel {
             k,
             m,
             ws: PlanWorkspace::default(),
-            solver: FastSolver::from_symbolic(self.symbolic.clone(), self.opts.clone()),
+            solver: FastSolver::from_shared(self.symbolic.clone(), self.opts.clone()),
             out: FastEigen::empty(),
             prev: FastEigen::empty(),
             have_prev: false,
@@ -210,13 +236,15 @@ impl PoseSession<'_> {
         self.solver.reset_history();
     }
 
-    /// Assemble and solve one pose; `warm`: start Lanczos from the previous pose's vectors.
+    /// Assemble and solve one pose (eigenvalues and vectors); `warm`: start Lanczos from the
+    /// previous pose's vectors.
     pub fn solve(
         &mut self,
         pose: Pose,
         nev: usize,
         warm: bool,
     ) -> Result<&FastEigen, AnalysisError> {
+        self.solver.options_mut().values_only = false;
         let mech = build(&self.model.design, pose, self.model.mesh)?;
         self.solve_frame(&mech.frame, nev, warm)
     }
@@ -251,8 +279,11 @@ impl PoseSession<'_> {
         nev: usize,
         warm: bool,
     ) -> Result<Vec<f64>, AnalysisError> {
+        // Vectors only when the next pose of a chain starts from them.
+        self.solver.options_mut().values_only = !warm;
+        let mech = build(&self.model.design, pose, self.model.mesh)?;
         Ok(self
-            .solve(pose, nev, warm)?
+            .solve_frame(&mech.frame, nev, warm)?
             .values
             .iter()
             .map(|&l| hz(l))

@@ -44,13 +44,21 @@ fn check(design: &Design, pose: Pose, mesh: usize, nev: usize, model: &FastModel
     let dense = pose_modes(design, pose, mesh, nev).unwrap().eigen.values;
     let mut s = model.session();
     let fast = s.solve(pose, nev, false).unwrap().values.clone();
+    // the frequency path (eigenvalues straight from the Lanczos tridiagonal)
+    let hz: Vec<f64> = s.frequencies(pose, nev, false).unwrap();
+    let values: Vec<f64> = hz
+        .iter()
+        .map(|f| (2.0 * std::f64::consts::PI * f).powi(2))
+        .collect();
     assert_eq!(fast.len(), nev);
-    for (i, (a, b)) in fast.iter().zip(&dense).enumerate() {
-        let rel = (a - b).abs() / b;
-        assert!(
-            rel <= 1e-9,
-            "mesh {mesh} mode {i}: fast {a} dense {b} rel {rel:e}\n{fast:?}\n{dense:?}"
-        );
+    for (what, got) in [("vectors", &fast), ("values only", &values)] {
+        for (i, (a, b)) in got.iter().zip(&dense).enumerate() {
+            let rel = (a - b).abs() / b;
+            assert!(
+                rel <= 1e-9,
+                "{what}: mesh {mesh} mode {i}: fast {a} dense {b} rel {rel:e}\n{got:?}\n{dense:?}"
+            );
+        }
     }
 }
 

@@ -36,6 +36,14 @@ pub struct FastOptions {
     /// accepted vectors plus Rayleigh–Ritz (damps high-mode error: the true
     /// 2-norm residual drops from ~1e-7 to ~1e-11 on stiff frames).
     pub polish: bool,
+    /// Eigenvalues only: when the first Lanczos round converges, take `lambda_i = 1/theta_i`
+    /// from the tridiagonal `T_m` and confirm the count by the Sturm check, without forming
+    /// Ritz vectors or the Rayleigh-Ritz step on (K, M). Ritz values of a converged pair are
+    /// accurate to `(tol theta)^2 / gap` (Parlett, *The Symmetric Eigenvalue Problem*,
+    /// Thm. 11.7.1), far below the 1e-9 the frequency path needs. Any other outcome (no
+    /// convergence in one round, a Sturm miss) falls back to the full solve. The result then
+    /// has no vectors (`vectors` is `n x 0`) and `residuals` holds the Lanczos estimates.
+    pub values_only: bool,
 }
 
 impl Default for FastOptions {
@@ -48,6 +56,7 @@ impl Default for FastOptions {
             max_krylov: 0,
             max_rounds: 12,
             polish: true,
+            values_only: false,
         }
     }
 }
@@ -63,6 +72,8 @@ pub struct SolveStats {
     pub sturm_misses: usize,
     /// Convergence checks (tridiagonal QL runs).
     pub checks: usize,
+    /// The eigenvalues came from the tridiagonal alone ([`FastOptions::values_only`]).
+    pub values_only: bool,
 }
 
 /// Pattern-dependent data: ordering, envelope, scatter maps. Computed once per
@@ -151,16 +162,32 @@ impl FullCsr {
             }
         }
     }
+    /// `y = A x`. Two accumulators per row (rows are short: the single-accumulator sum was
+    /// bound by the add latency), column indices checked once against `x.len()` per call.
     #[inline]
     fn apply(&self, vals: &[f64], x: &[f64], y: &mut [f64]) {
         let (rp, ci) = (&self.rp, &self.ci);
+        let n = y.len();
+        assert!(x.len() >= n && rp.len() == n + 1 && vals.len() >= ci.len() && rp[n] <= ci.len());
+        debug_assert!(ci.iter().all(|&c| (c as usize) < n));
         for (i, yi) in y.iter_mut().enumerate() {
             let (a, b) = (rp[i], rp[i + 1]);
-            let mut s = 0.0;
-            for (&c, &v) in ci[a..b].iter().zip(&vals[a..b]) {
-                s += v * x[c as usize];
+            let (cs, vs) = (&ci[a..b], &vals[a..b]);
+            let (mut s0, mut s1) = (0.0, 0.0);
+            let (c2, v2) = (cs.chunks_exact(2), vs.chunks_exact(2));
+            let (cr, vr) = (c2.remainder(), v2.remainder());
+            for (c, v) in c2.zip(v2) {
+                // SAFETY: every column index is < n <= x.len(): FullCsr::new builds them from
+                // a permutation of 0..n and they are never modified.
+                unsafe {
+                    s0 += v[0] * *x.get_unchecked(c[0] as usize);
+                    s1 += v[1] * *x.get_unchecked(c[1] as usize);
+                }
             }
-            *yi = s;
+            if let (Some(&c), Some(&v)) = (cr.first(), vr.first()) {
+                s0 += v * x[c as usize];
+            }
+            *yi = s0 + s1;
         }
     }
 }
@@ -251,6 +278,16 @@ impl Symbolic {
     /// Dimension.
     pub fn n(&self) -> usize {
         self.n
+    }
+    /// True if `(k, m)` have exactly the sparsity pattern this analysis was made for (the
+    /// analysis is a function of the pattern alone, so it can be reused for them).
+    pub fn matches(&self, k: &SymSparse, m: &SymSparse) -> bool {
+        k.n() == self.n
+            && m.n() == self.n
+            && k.row_ptr() == &self.k_rp[..]
+            && k.col_idx() == &self.k_ci[..]
+            && m.row_ptr() == &self.m_rp[..]
+            && m.col_idx() == &self.m_ci[..]
     }
     /// Stored entries of the envelope (lower triangle incl. diagonal).
     pub fn profile(&self) -> usize {
@@ -418,12 +455,15 @@ impl Workspace {
 
 struct RoundOut {
     m: usize,
+    /// The round stopped because the convergence test passed (`ws.td`, `ws.idx`, `ws.zrow`
+    /// then hold the eigenvalues of `T_m`, their descending order and bottom components).
+    converged: bool,
 }
 
 /// Fast solver: cached [`Symbolic`] + [`Workspace`].
 #[derive(Clone, Debug)]
 pub struct FastSolver {
-    sym: Symbolic,
+    sym: std::sync::Arc<Symbolic>,
     ws: Workspace,
     opts: FastOptions,
     stats: SolveStats,
@@ -445,6 +485,10 @@ impl FastSolver {
     }
     /// Reuse an existing analysis.
     pub fn from_symbolic(sym: Symbolic, opts: FastOptions) -> FastSolver {
+        Self::from_shared(std::sync::Arc::new(sym), opts)
+    }
+    /// Share an existing analysis (one per design, read by every thread's solver).
+    pub fn from_shared(sym: std::sync::Arc<Symbolic>, opts: FastOptions) -> FastSolver {
         FastSolver {
             sym,
             ws: Workspace::default(),
@@ -565,6 +609,14 @@ impl FastSolver {
             self.stats.rounds += 1;
             let want_new = want - nlock;
             let ro = lanczos_round(sym, ws, nlock, want_new, &opts, &mut self.stats)?;
+            if opts.values_only && ro.converged && nlock == 0 && want == nev && nev < ro.m {
+                if values_from_tridiagonal(sym, ws, nev, ro.m, opts.sturm_check, out)? {
+                    self.stats.values_only = true;
+                    ws.hint = self.stats.lanczos_steps.max(1);
+                    return Ok(());
+                }
+                self.stats.sturm_misses += 1;
+            }
             let (added, tn) = extract_ritz(sym, ws, nlock, want_new, ro.m)?;
             let theta_next = tn;
             let pool = nlock + added;
@@ -934,15 +986,72 @@ fn lanczos_round(
         }
         if m >= next_check && m >= want_new {
             stats.checks += 1;
-            if converged_est(ws, m, want_new, opts.tol) {
-                break;
+            let done = if opts.values_only && nlock == 0 {
+                converged_values(ws, m, want_new, opts.tol)
+            } else {
+                converged_est(ws, m, want_new, opts.tol)
+            };
+            if done {
+                return Ok(RoundOut { m, converged: true });
             }
             next_check = m + 1;
         }
         j += 1;
     }
-    Ok(RoundOut { m })
+    Ok(RoundOut {
+        m,
+        converged: false,
+    })
 }
+
+/// Convergence test of [`FastOptions::values_only`]: the eigenvalue error bound of each
+/// wanted Ritz value, `min(r_i, r_i^2 / gap_i)` with `r_i = |beta_m s_m,i|` and `gap_i` the
+/// distance to the nearest other Ritz value less that one's `r_j` (Parlett, Thm. 11.7.1,
+/// the Kato-Temple form), must be below `VALUES_RTOL theta_i`; the residual itself below
+/// `tol_r theta_i` (`tol_r = max(tol, VALUES_RES_FLOOR)`) so that the gap is trusted only for
+/// pairs that are already close.
+fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
+    ws.td[..m].copy_from_slice(&ws.alpha[..m]);
+    ws.te[..m - 1].copy_from_slice(&ws.beta[..m - 1]);
+    ws.zrow[..m].iter_mut().for_each(|v| *v = 0.0);
+    ws.zrow[m - 1] = 1.0;
+    if !tql(&mut ws.td, &mut ws.te, m, &mut ws.zrow, 1) {
+        return false;
+    }
+    let idx = &mut ws.idx[..m];
+    for (i, v) in idx.iter_mut().enumerate() {
+        *v = i;
+    }
+    let td = &ws.td;
+    idx.sort_by(|&a, &b| td[b].total_cmp(&td[a]));
+    let bl = ws.beta[m - 1];
+    let tol_r = tol.max(VALUES_RES_FLOOR);
+    for r in 0..want.min(m) {
+        let i = ws.idx[r];
+        let th = ws.td[i];
+        let ri = (bl * ws.zrow[i]).abs();
+        if !(th > 0.0) || ri > tol_r * th {
+            return false;
+        }
+        let mut gap = f64::INFINITY;
+        for (q, &j) in ws.idx[..m].iter().enumerate() {
+            if q != r {
+                gap = gap.min((th - ws.td[j]).abs() - (bl * ws.zrow[j]).abs());
+            }
+        }
+        let bound = if gap > 0.0 { ri.min(ri * ri / gap) } else { ri };
+        if bound > VALUES_RTOL * th {
+            return false;
+        }
+    }
+    true
+}
+
+/// Relative eigenvalue error bound of [`converged_values`] (of theta, hence of lambda):
+/// four decades below the 1e-9 agreement with the dense oracle that the tests demand.
+const VALUES_RTOL: f64 = 1e-13;
+/// Residual a pair must reach before its gap-based bound is trusted.
+const VALUES_RES_FLOOR: f64 = 1e-6;
 
 /// Cheap convergence test on T_m: QL tracking the last eigenvector row.
 fn converged_est(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
@@ -1187,24 +1296,80 @@ fn sturm_missing(
     if theta_next > 0.0 && 1.0 / theta_next > la {
         lb = lb.min(1.0 / theta_next);
     }
+    let _ = sym;
+    Ok(match sturm_count(env, ws, la, lb) {
+        Some((sigma, neg)) => {
+            let found = ws.lval[..c].iter().filter(|&&v| v < sigma).count();
+            neg.saturating_sub(found)
+        }
+        None => 0,
+    })
+}
+
+/// Inertia of `K - sigma M` for a shift just above `la` (the highest accepted eigenvalue)
+/// and below `lb` (the next one, if known): `(sigma, number of eigenvalues below sigma)`, or
+/// `None` if four shifts all hit a numerically zero pivot.
+fn sturm_count(env: &Envelope, ws: &mut Workspace, la: f64, lb: f64) -> Option<(f64, usize)> {
     let gap = lb - la;
     let mut sigma = la + (0.5 * gap).min(0.02 * la.abs()).max(1e-6 * la.abs());
-    let _ = sym;
     for _attempt in 0..4 {
         for ((s, &k), &m) in ws.senv.iter_mut().zip(&ws.kenv).zip(&ws.menv) {
             *s = k - sigma * m;
         }
         match env.ldlt_inertia(&mut ws.senv, &mut ws.dinv2) {
-            Ok(neg) => {
-                let found = ws.lval[..c].iter().filter(|&&v| v < sigma).count();
-                return Ok(neg.saturating_sub(found));
-            }
-            Err(_) => {
-                sigma += 1e-5 * la.abs();
-            }
+            Ok(neg) => return Some((sigma, neg)),
+            Err(_) => sigma += 1e-5 * la.abs(),
         }
     }
-    Ok(0)
+    None
+}
+
+/// [`FastOptions::values_only`]: the lowest `nev` eigenvalues `1/theta` of a converged first
+/// round straight from `T_m` (the last convergence check left its eigenvalues in `ws.td`,
+/// sorted by `ws.idx`, and its bottom components in `ws.zrow`). Returns `false` (nothing
+/// written) if the Sturm count disagrees, so that the caller runs the full solve.
+fn values_from_tridiagonal(
+    sym: &Symbolic,
+    ws: &mut Workspace,
+    nev: usize,
+    m: usize,
+    sturm: bool,
+    out: &mut FastEigen,
+) -> Result<bool, ModalError> {
+    let th_nev = ws.td[ws.idx[nev - 1]];
+    let th_next = ws.td[ws.idx[nev]];
+    let la = 1.0 / th_nev;
+    let lb = if th_next > 0.0 {
+        1.0 / th_next
+    } else {
+        f64::INFINITY
+    };
+    if !(la.is_finite() && la > 0.0 && lb > la) {
+        return Ok(false);
+    }
+    if sturm {
+        match sturm_count(&sym.env, ws, la, lb) {
+            Some((_, neg)) if neg == nev => {}
+            _ => return Ok(false),
+        }
+    }
+    let bl = ws.beta[m - 1];
+    if out.vectors.nrows() != sym.n || out.vectors.ncols() != 0 {
+        out.vectors = faer::Mat::zeros(sym.n, 0);
+    }
+    out.values.clear();
+    out.residuals.clear();
+    // ascending eigenvalues = descending theta
+    for r in 0..nev {
+        let i = ws.idx[r];
+        let th = ws.td[i];
+        out.values.push(1.0 / th);
+        out.residuals.push((bl * ws.zrow[i]).abs() / th);
+    }
+    if out.values.iter().any(|v| !v.is_finite()) {
+        return Err(ModalError::NonFinite("K, M or eigenpairs"));
+    }
+    Ok(true)
 }
 
 #[cfg(test)]
@@ -1593,6 +1758,87 @@ mod tests {
             let nev = nev.min(k.n());
             let f = solve_default(&k, &m, nev);
             prop_assert!(check(&k, &m, &f, nev, 1e-9).is_ok(), "{}", check(&k, &m, &f, nev, 1e-9).unwrap_err());
+            let (f, _) = solve_values(&k, &m, nev);
+            let r = check_values(&k, &m, &f, nev, 1e-9);
+            prop_assert!(r.is_ok(), "values only: {}", r.unwrap_err());
+        }
+    }
+
+    /// [`FastOptions::values_only`] solve; also returns whether the shortcut was taken.
+    fn solve_values(k: &SymSparse, m: &SymSparse, nev: usize) -> (FastEigen, bool) {
+        let mut o = FastOptions::default();
+        o.values_only = true;
+        let mut s = FastSolver::with_options(k, m, o).unwrap();
+        let f = s.solve(k, m, nev, None).unwrap();
+        (f, s.stats().values_only)
+    }
+
+    /// Eigenvalues against the oracle; vectors absent exactly when the shortcut was taken.
+    fn check_values(
+        k: &SymSparse,
+        m: &SymSparse,
+        f: &FastEigen,
+        nev: usize,
+        tol: f64,
+    ) -> Result<(), String> {
+        let d = dense_eigen(&k.to_dense(), &m.to_dense(), nev).map_err(|e| format!("dense {e}"))?;
+        if f.values.len() != nev || f.residuals.len() != nev {
+            return Err("bad shape".into());
+        }
+        for i in 0..nev {
+            let rel = (f.values[i] - d.values[i]).abs() / d.values[i].abs();
+            if !(rel <= tol) {
+                return Err(format!(
+                    "eig {i}: fast {} dense {} rel {rel:e}\nfast {:?}\ndense {:?}",
+                    f.values[i], d.values[i], f.values, d.values
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn values_only_matches_dense() {
+        let mut taken = 0;
+        let mut cases = 0;
+        for seed in 0..25u64 {
+            let (k, m) = random_frame(seed, 22, 3, 1).assemble();
+            for nev in [1, 4, 6, 10] {
+                let (f, short) = solve_values(&k, &m, nev);
+                check_values(&k, &m, &f, nev, 1e-9)
+                    .unwrap_or_else(|e| panic!("seed {seed} nev {nev}: {e}"));
+                assert_eq!(f.vectors.ncols(), if short { 0 } else { nev });
+                taken += short as usize;
+                cases += 1;
+            }
+        }
+        // the shortcut is the normal case on well-separated spectra
+        assert!(taken * 10 >= cases * 9, "shortcut taken {taken} of {cases}");
+        for seed in [3u64, 17] {
+            let (k, m) = random_frame(seed, 14, 2, 5).assemble();
+            let (f, _) = solve_values(&k, &m, 6);
+            check_values(&k, &m, &f, 6, 1e-9).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        }
+        for aniso in [1e-4, 1e-6, 1e-8] {
+            let (k, m) = column(24, aniso).assemble();
+            let (f, _) = solve_values(&k, &m, 6);
+            check_values(&k, &m, &f, 6, 1e-9).unwrap_or_else(|e| panic!("aniso {aniso}: {e}"));
+        }
+    }
+
+    #[test]
+    fn values_only_falls_back_on_exactly_repeated_pairs() {
+        // One Lanczos round finds one copy of each exactly repeated pair; the Sturm count
+        // must send the solve down the full path, which finds the partners.
+        let (k, m) = column(20, 0.0).assemble();
+        let (f, short) = solve_values(&k, &m, 6);
+        check_values(&k, &m, &f, 6, 1e-9).unwrap();
+        assert!(!short, "the shortcut must not be taken: {:?}", f.values);
+        assert!((f.values[1] - f.values[0]).abs() <= 1e-9 * f.values[0]);
+        let (k, m) = table(3).assemble();
+        for nev in [4, 8] {
+            let (f, _) = solve_values(&k, &m, nev);
+            check_values(&k, &m, &f, nev, 1e-9).unwrap();
         }
     }
 }
