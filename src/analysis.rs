@@ -272,6 +272,27 @@ impl PoseSession<'_> {
         Ok(&self.out)
     }
 
+    /// Wall time [s] of the three phases of [`PoseSession::frequencies`] (cold start): the
+    /// frame at the pose, the assembly with joint elimination, the modal solve (for
+    /// `kedopt bench`).
+    pub fn phase_times(&mut self, pose: Pose, nev: usize) -> Result<[f64; 3], AnalysisError> {
+        use std::time::Instant;
+        self.reset();
+        self.solver.options_mut().values_only = true;
+        let t0 = Instant::now();
+        let mech = build(&self.model.design, pose, self.model.mesh)?;
+        let t1 = Instant::now();
+        self.model
+            .plan
+            .assemble_into(&mech.frame, &mut self.ws, &mut self.k, &mut self.m)?;
+        let t2 = Instant::now();
+        self.solver
+            .solve_into(&self.k, &self.m, nev, None, &mut self.out)?;
+        let t3 = Instant::now();
+        std::hint::black_box(&self.out);
+        Ok([t1 - t0, t2 - t1, t3 - t2].map(|d| d.as_secs_f64()))
+    }
+
     /// Lowest `nev` frequencies [Hz] at one pose.
     pub fn frequencies(
         &mut self,

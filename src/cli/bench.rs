@@ -56,6 +56,27 @@ fn fast_us_per_pose(
     Ok(median(&mut t))
 }
 
+/// Median microseconds of the phases (frame, assembly, solve) of one pose, as
+/// [`fast_us_per_pose`].
+fn fast_phases_us(
+    model: &FastModel,
+    poses: &[Pose],
+    nev: usize,
+    reps: usize,
+) -> Result<[f64; 3], CliError> {
+    let mut s = model.session();
+    let mut t: [Vec<f64>; 3] = Default::default();
+    for _ in 0..reps {
+        for &p in poses {
+            let ph = s.phase_times(p, nev).map_err(rt)?;
+            for (v, x) in t.iter_mut().zip(ph) {
+                v.push(x * 1e6);
+            }
+        }
+    }
+    Ok(t.map(|mut v| median(&mut v)))
+}
+
 fn dense_us_per_pose(
     study: &Study,
     mesh: usize,
@@ -75,30 +96,54 @@ fn dense_us_per_pose(
     Ok(median(&mut t))
 }
 
-/// Median milliseconds per design (model analysis + all poses) in a pool of `threads`.
+/// Milliseconds per design (model analysis + all poses) in a pool of one thread and in a pool
+/// of two. The timed loop runs on a worker of the pool, as `kedopt` runs its commands. The two
+/// pools alternate in blocks of [`BLOCK`] runs so that both see the same load on a shared
+/// machine: `(median 1 thread, median 2 threads, median over blocks of the ratio of the
+/// blocks' medians)`.
 fn ms_per_design(
     study: &Study,
     mesh: usize,
     poses: &[Pose],
     nev: usize,
-    threads: usize,
     reps: usize,
-) -> Result<f64, CliError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(rt)?;
-    pool.install(|| {
-        let mut t = Vec::with_capacity(reps);
-        for _ in 0..reps {
-            let t0 = Instant::now();
-            let model = FastModel::new(study.design(), mesh).map_err(rt)?;
-            let f = model_frequencies(&model, poses, nev, threads > 1, WARM_CHAIN).map_err(rt)?;
-            t.push(t0.elapsed().as_secs_f64() * 1e3);
-            std::hint::black_box(f);
-        }
-        Ok(median(&mut t))
-    })
+) -> Result<(f64, f64, f64), CliError> {
+    const BLOCK: usize = 6;
+    let pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(rt)
+    };
+    let (p1, p2) = (pool(1)?, pool(2)?);
+    let block = |pool: &rayon::ThreadPool, n: usize| -> Result<Vec<f64>, CliError> {
+        pool.install(|| {
+            let parallel = rayon::current_num_threads() > 1;
+            (0..n)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    let model = FastModel::new(study.design(), mesh).map_err(rt)?;
+                    let f =
+                        model_frequencies(&model, poses, nev, parallel, WARM_CHAIN).map_err(rt)?;
+                    let t = t0.elapsed().as_secs_f64() * 1e3;
+                    std::hint::black_box(f);
+                    Ok(t)
+                })
+                .collect()
+        })
+    };
+    let (mut t1, mut t2, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let mut done = 0;
+    while done < reps {
+        let n = BLOCK.min(reps - done);
+        let mut a = block(&p1, n)?;
+        let mut b = block(&p2, n)?;
+        t1.extend_from_slice(&a);
+        t2.extend_from_slice(&b);
+        ratio.push(median(&mut a) / median(&mut b));
+        done += n;
+    }
+    Ok((median(&mut t1), median(&mut t2), median(&mut ratio)))
 }
 
 fn cpu_model() -> String {
@@ -144,11 +189,10 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     let us_fast = fast_us_per_pose(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
+    let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
     eprintln!("per pose: fast {us_fast:.1} us (nev 1: {us_fast1:.1}), dense {us_dense:.1} us");
-    let t1 = ms_per_design(study, mesh, &poses, nev, 1, REPS_DESIGN)?;
-    let t2 = ms_per_design(study, mesh, &poses, nev, 2, REPS_DESIGN)?;
-    let t1n1 = ms_per_design(study, mesh, &poses, 1, 1, REPS_DESIGN)?;
-    let t2n1 = ms_per_design(study, mesh, &poses, 1, 2, REPS_DESIGN)?;
+    let (t1, t2, speedup) = ms_per_design(study, mesh, &poses, nev, REPS_DESIGN)?;
+    let (t1n1, t2n1, _) = ms_per_design(study, mesh, &poses, 1, REPS_DESIGN)?;
     let dense_design = us_dense * poses.len() as f64 / 1e3;
     eprintln!(
         "per design: {t1:.3} ms (1 thread), {t2:.3} ms (2 threads); nev 1: {t1n1:.3} / {t2n1:.3}"
@@ -193,8 +237,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
             },
         };
         let ps = poses_of(&ws)?;
-        let a = ms_per_design(study, mesh, &ps, nev, 1, 20)?;
-        let b = ms_per_design(study, mesh, &ps, nev, 2, 20)?;
+        let (a, b, _) = ms_per_design(study, mesh, &ps, nev, 20)?;
         eprintln!(
             "grid {g}: {} poses, {a:.3} ms (1 thread), {b:.3} ms (2 threads)",
             ps.len()
@@ -202,7 +245,6 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         grid_rows.push((g, ps.len(), a, b));
     }
 
-    let speedup = t1 / t2;
     let (n1, u1) = (mesh_rows[0].1 as f64, mesh_rows[0].2);
     let (n8, u8) = (mesh_rows[3].1 as f64, mesh_rows[3].2);
     let mesh_exponent = (u8 / u1).ln() / (n8 / n1).ln();
@@ -251,6 +293,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         "us_per_pose": us_fast,
         "us_per_pose_nev1": us_fast1,
         "us_per_pose_dense": us_dense,
+        "us_per_pose_phases": {"frame": phases[0], "assembly": phases[1], "solve": phases[2]},
         "ms_per_design": {"threads_1": t1, "threads_2": t2},
         "ms_per_design_nev1": {"threads_1": t1n1, "threads_2": t2n1},
         "ms_per_design_dense": dense_design,
@@ -388,6 +431,15 @@ fn markdown(
         "| max relative eigenvalue difference fast vs dense over the workspace | {:.1e} | |\n\n",
         f(&j["max_rel_eigenvalue_diff"])
     );
+    let ph = &j["us_per_pose_phases"];
+    s += &format!(
+        "Where one pose's time goes (medians of each phase, nev 4): frame at the pose {:.1} us, \
+         assembly and joint elimination {:.1} us, modal solve (envelope Cholesky of K, \
+         Lanczos, Sturm check) {:.1} us.\n\n",
+        f(&ph["frame"]),
+        f(&ph["assembly"]),
+        f(&ph["solve"])
+    );
     s += "## Scaling with the mesh (elements per segment)\n\n| mesh | coordinates | fast [us/pose] | dense [us/pose] |\n|---:|---:|---:|---:|\n";
     for r in j["mesh_scaling"].as_array().unwrap() {
         s += &format!(
@@ -426,14 +478,19 @@ fn markdown(
         "\n## How it was measured\n\n\
          - Machine: {} logical CPUs (`nproc`), CPU `{}`; other builds may share the cores, so \
            every figure is a median.\n\
-         - One pose: wall time of one call (frame build at the pose, allocation-free \
-           re-assembly on the design's fixed pattern, joint elimination, envelope Cholesky + \
-           shift-invert Lanczos + Sturm check), cold start, one thread; median over {} sweeps \
-           of all workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
+         - One pose: wall time of one call of the frequency path (frame build at the pose, \
+           allocation-free re-assembly on the design's fixed pattern, joint elimination, \
+           envelope Cholesky + shift-invert Lanczos, eigenvalues from the tridiagonal with a \
+           gap-based error bound below 1e-13, Sturm check of the count; the full Ritz-vector \
+           solve is the fallback), cold start, one thread; median over {} sweeps of all \
+           workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
            self-adjoint eigen (`pose_modes`), median over 3 sweeps.\n\
-         - One design: `FastModel::new` (assembly plan + RCM/envelope analysis) plus all poses, \
-           in a rayon pool of 1 or 2 threads (`ThreadPoolBuilder::install`); median of {} runs \
-           (20 for the grid table).\n\
+         - One design: `FastModel::new` (assembly plan, M check; the RCM/envelope analysis is \
+           shared by every design with the same pattern) plus all poses, in a rayon pool of 1 \
+           or 2 threads, the timed loop running on a pool worker as `kedopt`'s commands do; the \
+           two pools alternate in blocks of 6 runs so that both see the same load; medians of \
+           {} runs each (20 for the grid table); the speedup is the median over blocks of the \
+           ratio of the blocks' medians.\n\
          - Mesh table: the fast path over all poses (fewer sweeps at mesh 4, 8); the dense \
            oracle over all poses at mesh 1, 2 and the first five at mesh 4, 8, one sweep.\n",
         j["machine"]["nproc"],

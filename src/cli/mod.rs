@@ -121,6 +121,19 @@ impl CliError {
     }
 }
 
+/// Run `f` on a worker of a rayon pool (sized by RAYON_NUM_THREADS or the CPU count) instead of
+/// injecting every parallel loop into the pool from outside: each design's pose loop then
+/// starts at once on this thread and wakes only the other workers. On this 2-core VM a
+/// 49-pose design's median time with 2 threads fell from 3.3 ms to 2.2 ms. (`bench` builds its
+/// own pools and is not run this way: a waiting worker of an outer pool competes for the
+/// cores.)
+fn on_pool_worker<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    match rayon::ThreadPoolBuilder::new().stack_size(8 << 20).build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
 pub fn dispatch(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Modes {
@@ -131,8 +144,14 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             set,
             json,
         } => modes::modes(&Study::load(&study)?, theta1, theta2, mesh, &set, json),
-        Command::Run { study, out, resume } => run::run(&Study::load(&study)?, out, resume),
-        Command::Eval { study, describe } => eval::eval(&Study::load(&study)?, describe),
+        Command::Run { study, out, resume } => {
+            let s = Study::load(&study)?;
+            on_pool_worker(|| run::run(&s, out, resume))
+        }
+        Command::Eval { study, describe } => {
+            let s = Study::load(&study)?;
+            on_pool_worker(|| eval::eval(&s, describe))
+        }
         Command::Check {
             dir,
             baseline,

@@ -659,12 +659,7 @@ fn congruence(
     out: &mut [f64],
 ) {
     let nc = p.nc;
-    // Dense T_e, row-major na x nc.
-    let te = &mut te[..na * nc];
-    te.iter_mut().for_each(|v| *v = 0.0);
-    for &(i, j, ti) in &p.te {
-        te[i as usize * nc + j as usize] = t[ti as usize];
-    }
+    let _ = te;
     // AT = A T_e (row-major na x nc), through T_e's non-zero entries.
     let at = &mut at[..na * nc];
     at.iter_mut().for_each(|v| *v = 0.0);
@@ -695,7 +690,6 @@ fn congruence(
             *d += v * s;
         }
     }
-    let _ = te;
 }
 
 #[inline]

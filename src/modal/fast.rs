@@ -564,7 +564,7 @@ impl FastSolver {
             && m.row_ptr() == &sym.m_rp[..]
             && m.col_idx() == &sym.m_ci[..];
         if ws.csr {
-            sym.kc.fill(k.values(), &mut ws.kval);
+            // K's copy only when Ritz vectors are formed (not on the values-only path)
             sym.mc.fill(m.values(), &mut ws.mval);
         }
         ws.lenv.copy_from_slice(&ws.kenv);
@@ -601,6 +601,7 @@ impl FastSolver {
             ws.random_fill();
         }
 
+        let mut kval_ready = !ws.csr;
         let mut want = nev;
         let mut nlock = 0usize;
         let mut converged = false;
@@ -616,6 +617,10 @@ impl FastSolver {
                     return Ok(());
                 }
                 self.stats.sturm_misses += 1;
+            }
+            if !kval_ready {
+                sym.kc.fill(k.values(), &mut ws.kval);
+                kval_ready = true;
             }
             let (added, tn) = extract_ritz(sym, ws, nlock, want_new, ro.m)?;
             let theta_next = tn;
