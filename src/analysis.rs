@@ -121,6 +121,20 @@ pub struct FastModel {
     plan: AssemblyPlan,
     symbolic: Arc<Symbolic>,
     opts: FastOptions,
+    /// The lowest [`SHIFT_HINTS`] eigenvalues at the home pose: the shifts of
+    /// [`FastSolver::solve_values_shifted_into`] (empty if that solve failed).
+    home: Vec<f64>,
+}
+
+/// Eigenvalues kept from the home pose: shifts for up to `SHIFT_HINTS - 1` wanted modes.
+pub const SHIFT_HINTS: usize = 6;
+
+/// The shift for `nev` wanted modes: halfway between the home pose's `lambda_nev` and
+/// `lambda_nev+1`, if they are at least 5 % apart (closer pairs cross over the workspace too
+/// often for the guess to pay).
+fn shift_for(home: &[f64], nev: usize) -> Option<f64> {
+    let (a, b) = (*home.get(nev - 1)?, *home.get(nev)?);
+    (b > 1.05 * a).then(|| 0.5 * (a + b))
 }
 
 /// Symbolic analyses (RCM ordering, envelope, scatter maps) by sparsity pattern. Every design
@@ -185,13 +199,22 @@ impl FastModel {
             symbolic.check_positive_definite(&m)?;
             opts.check_mass = false;
         }
-        Ok(FastModel {
+        let mut model = FastModel {
             design: design.clone(),
             mesh,
             plan,
             symbolic,
             opts,
-        })
+            home: Vec::new(),
+        };
+        // One home-pose solve per design (about 2 % of a 49-pose design), deterministic, so
+        // every thread's poses use the same shifts.
+        let nh = SHIFT_HINTS.min(model.n().saturating_sub(1));
+        if nh >= 2 {
+            let home = model.session().frequency_values(Pose::HOME, nh);
+            model.home = home.unwrap_or_default();
+        }
+        Ok(model)
     }
 
     /// Number of reduced coordinates.
@@ -278,7 +301,6 @@ impl PoseSession<'_> {
     pub fn phase_times(&mut self, pose: Pose, nev: usize) -> Result<[f64; 3], AnalysisError> {
         use std::time::Instant;
         self.reset();
-        self.solver.options_mut().values_only = true;
         let t0 = Instant::now();
         let mech = build(&self.model.design, pose, self.model.mesh)?;
         let t1 = Instant::now();
@@ -286,11 +308,49 @@ impl PoseSession<'_> {
             .plan
             .assemble_into(&mech.frame, &mut self.ws, &mut self.k, &mut self.m)?;
         let t2 = Instant::now();
-        self.solver
-            .solve_into(&self.k, &self.m, nev, None, &mut self.out)?;
+        self.solve_values(nev)?;
         let t3 = Instant::now();
         std::hint::black_box(&self.out);
         Ok([t1 - t0, t2 - t1, t3 - t2].map(|d| d.as_secs_f64()))
+    }
+
+    /// Lowest `nev` eigenvalues `omega^2` at one pose, cold start, no vectors: one LDLt of
+    /// `K - sigma M` at the design's home-pose shift when there is one and its inertia
+    /// agrees, otherwise Cholesky of K, Lanczos and the Sturm check.
+    fn frequency_values(&mut self, pose: Pose, nev: usize) -> Result<Vec<f64>, AnalysisError> {
+        self.reset();
+        let mech = build(&self.model.design, pose, self.model.mesh)?;
+        self.model
+            .plan
+            .assemble_into(&mech.frame, &mut self.ws, &mut self.k, &mut self.m)?;
+        self.solve_values(nev)?;
+        Ok(self.out.values.clone())
+    }
+
+    /// The modal part of [`PoseSession::frequency_values`] on the assembled K and M (into
+    /// `self.out`).
+    fn solve_values(&mut self, nev: usize) -> Result<(), AnalysisError> {
+        // The home pose's gap above mode nev, then the next one (when lambda_nev has risen
+        // past the first shift at this pose, the second still has nev to nev + 2 below it).
+        for sigma in [
+            shift_for(&self.model.home, nev),
+            shift_for(&self.model.home, nev + 1),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if self
+                .solver
+                .solve_values_shifted_into(&self.k, &self.m, nev, sigma, &mut self.out)?
+            {
+                return Ok(());
+            }
+            self.solver.reset_history();
+        }
+        self.solver.options_mut().values_only = true;
+        self.solver
+            .solve_into(&self.k, &self.m, nev, None, &mut self.out)?;
+        Ok(())
     }
 
     /// Lowest `nev` frequencies [Hz] at one pose.
@@ -300,8 +360,14 @@ impl PoseSession<'_> {
         nev: usize,
         warm: bool,
     ) -> Result<Vec<f64>, AnalysisError> {
-        // Vectors only when the next pose of a chain starts from them.
-        self.solver.options_mut().values_only = !warm;
+        if !warm {
+            return Ok(self
+                .frequency_values(pose, nev)?
+                .into_iter()
+                .map(hz)
+                .collect());
+        }
+        self.solver.options_mut().values_only = false;
         let mech = build(&self.model.design, pose, self.model.mesh)?;
         Ok(self
             .solve_frame(&mech.frame, nev, warm)?

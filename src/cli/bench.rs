@@ -434,8 +434,9 @@ fn markdown(
     let ph = &j["us_per_pose_phases"];
     s += &format!(
         "Where one pose's time goes (medians of each phase, nev 4): frame at the pose {:.1} us, \
-         assembly and joint elimination {:.1} us, modal solve (envelope Cholesky of K, \
-         Lanczos, Sturm check) {:.1} us.\n\n",
+         assembly and joint elimination {:.1} us, modal solve (one envelope LDLt of \
+         K - sigma M at the design's home-pose shift and Lanczos, or Cholesky of K, Lanczos \
+         and the Sturm check where the shift's inertia disagrees) {:.1} us.\n\n",
         f(&ph["frame"]),
         f(&ph["assembly"]),
         f(&ph["solve"])
@@ -480,9 +481,11 @@ fn markdown(
            every figure is a median.\n\
          - One pose: wall time of one call of the frequency path (frame build at the pose, \
            allocation-free re-assembly on the design's fixed pattern, joint elimination, \
-           envelope Cholesky + shift-invert Lanczos, eigenvalues from the tridiagonal with a \
-           gap-based error bound below 1e-13, Sturm check of the count; the full Ritz-vector \
-           solve is the fallback), cold start, one thread; median over {} sweeps of all \
+           envelope LDLt of K - sigma M with sigma between the home pose's lambda_nev and \
+           lambda_nev+1, its inertia as the count check, shift-invert Lanczos, eigenvalues \
+           from the tridiagonal with a gap-based error bound below 1e-13; where the inertia \
+           disagrees, Cholesky of K, Lanczos and a Sturm check; the full Ritz-vector solve \
+           as the last fallback), cold start, one thread; median over {} sweeps of all \
            workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
            self-adjoint eigen (`pose_modes`), median over 3 sweeps.\n\
          - One design: `FastModel::new` (assembly plan, M check; the RCM/envelope analysis is \

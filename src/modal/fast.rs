@@ -74,6 +74,8 @@ pub struct SolveStats {
     pub checks: usize,
     /// The eigenvalues came from the tridiagonal alone ([`FastOptions::values_only`]).
     pub values_only: bool,
+    /// ... of the shifted operator ([`FastSolver::solve_values_shifted_into`]).
+    pub shifted: bool,
 }
 
 /// Pattern-dependent data: ordering, envelope, scatter maps. Computed once per
@@ -379,6 +381,9 @@ pub struct Workspace {
     sw: Vec<f64>,
     hint: usize,
     rng: u64,
+    /// Operator of the Lanczos run: 0 for `K^-1 M` (Cholesky in `lenv`), `sigma > 0` for
+    /// `-(K - sigma M)^-1 M` (LDLt in `lenv`, negated pivot inverses in `dinv`).
+    shift: f64,
 }
 
 impl Workspace {
@@ -557,6 +562,7 @@ impl FastSolver {
         let ws = &mut self.ws;
         let env = &sym.env;
         ws.rng = 0x1234_5678_9abc_def0;
+        ws.shift = 0.0;
         sym.scatter(k, &sym.k_rp, &sym.k_ci, &sym.k_map, &mut ws.kenv)?;
         sym.scatter(m, &sym.m_rp, &sym.m_ci, &sym.m_map, &mut ws.menv)?;
         ws.csr = k.row_ptr() == &sym.k_rp[..]
@@ -741,6 +747,137 @@ impl FastSolver {
     }
 }
 
+/// [`FastSolver::solve_values_shifted_into`] accepts up to this many eigenvalues more than
+/// wanted below the shift (it computes them all and returns the lowest).
+pub const SHIFT_EXTRA: usize = 2;
+
+/// Smallest pivot `|D_i| / |a_ii|` the shifted LDLt (no pivoting) may have: a shift this close
+/// to singular is refused rather than trusted.
+const SHIFT_PIVOT_RTOL: f64 = 1e-8;
+
+/// Largest growth `max_i (L |D| L^T)_ii / |a_ii|` of the shifted LDLt that is trusted: its
+/// backward error is then within a hundred times that of a Cholesky factorization (a shift
+/// 1e-7 from an eigenvalue, growth far above this, cost 1e-9 of accuracy in a test).
+const SHIFT_GROWTH: f64 = 100.0;
+
+/// Multiple of `eps ||A||` taken as the shifted operator's rounding floor in the convergence
+/// test (tests with shifts 1e-7 and 1e-9 from an eigenvalue lost 1e-9 and 3e-8 of accuracy
+/// without it).
+const SHIFT_ROUNDING: f64 = 4.0;
+
+impl FastSolver {
+    /// Lowest `nev` eigenvalues by one factorization: the LDLt of `K - sigma M` with `sigma`
+    /// a guess between `lambda_nev` and `lambda_nev+1` (e.g. from a neighbouring design or
+    /// pose). Its inertia must show `nev` to `nev + SHIFT_EXTRA` eigenvalues below `sigma`;
+    /// Lanczos on `-(K - sigma M)^-1 M` then has all of them as its positive Ritz values, the
+    /// largest ones (the lowest `nev` are returned), and
+    /// the convergence test is that of [`FastOptions::values_only`] on `lambda = sigma -
+    /// 1/theta`. The inertia replaces the separate Sturm check. Returns `Ok(false)` (and
+    /// leaves `out` alone) when the count differs, a pivot is small (`|D_i| <= 1e-8 |a_ii|`:
+    /// no pivoting, so a shift close to an eigenvalue or element growth is refused) or one
+    /// round does not converge; the caller then runs [`FastSolver::solve_into`].
+    pub fn solve_values_shifted_into(
+        &mut self,
+        k: &SymSparse,
+        m: &SymSparse,
+        nev: usize,
+        sigma: f64,
+        out: &mut FastEigen,
+    ) -> Result<bool, ModalError> {
+        let n = self.sym.n;
+        if k.n() != n || m.n() != n {
+            return Err(ModalError::InvalidInput(
+                "matrix size differs from the Symbolic analysis",
+            ));
+        }
+        if nev == 0 || nev >= n {
+            return Err(ModalError::InvalidInput("nev must be in 1..n"));
+        }
+        if !(sigma > 0.0 && sigma.is_finite()) {
+            return Ok(false);
+        }
+        if !k.all_finite() || !m.all_finite() {
+            return Err(ModalError::NonFinite("K, M or eigenpairs"));
+        }
+        self.stats = SolveStats::default();
+        let mut opts = self.opts.clone();
+        opts.values_only = true;
+        // room for every count accepted below: `ensure` reallocates (and zeroes) on growth
+        self.ws.ensure(&self.sym, (nev + SHIFT_EXTRA).min(n), &opts);
+        let sym = &self.sym;
+        let ws = &mut self.ws;
+        ws.rng = 0x1234_5678_9abc_def0;
+        ws.shift = 0.0;
+        sym.scatter(k, &sym.k_rp, &sym.k_ci, &sym.k_map, &mut ws.kenv)?;
+        sym.scatter(m, &sym.m_rp, &sym.m_ci, &sym.m_map, &mut ws.menv)?;
+        ws.csr = k.row_ptr() == &sym.k_rp[..]
+            && k.col_idx() == &sym.k_ci[..]
+            && m.row_ptr() == &sym.m_rp[..]
+            && m.col_idx() == &sym.m_ci[..];
+        if ws.csr {
+            sym.mc.fill(m.values(), &mut ws.mval);
+        }
+        for ((l, &kv), &mv) in ws.lenv.iter_mut().zip(&ws.kenv).zip(&ws.menv) {
+            *l = kv - sigma * mv;
+        }
+        // all `want` eigenvalues below sigma are computed; the lowest nev of them returned
+        let mut growth = 0.0;
+        let want = match sym.env.ldlt_inertia_rtol(
+            &mut ws.lenv,
+            &mut ws.dinv,
+            SHIFT_PIVOT_RTOL,
+            &mut growth,
+        ) {
+            Ok(neg)
+                if neg >= nev && neg <= nev + SHIFT_EXTRA && neg < n && growth <= SHIFT_GROWTH =>
+            {
+                neg
+            }
+            _ => return Ok(false),
+        };
+
+        ws.dinv.iter_mut().for_each(|d| *d = -*d);
+        ws.shift = sigma;
+        ws.random_fill();
+        self.stats.rounds = 1;
+        // inputs are finite: a breakdown here is the shift's doing, so fall back
+        let ro = lanczos_round(sym, ws, 0, want, &opts, &mut self.stats);
+        ws.shift = 0.0;
+        let m = match ro {
+            Ok(ro) if ro.converged && ro.m > want => ro.m,
+            _ => return Ok(false),
+        };
+        let bl = ws.beta[m - 1];
+        if out.vectors.nrows() != n || out.vectors.ncols() != 0 {
+            out.vectors = faer::Mat::zeros(n, 0);
+        }
+        out.values.clear();
+        out.residuals.clear();
+        // the wanted theta are the nev largest (ws.idx, descending); lambda ascends as theta
+        // falls, so walk them backwards
+        for r in (want - nev..want).rev() {
+            let i = ws.idx[r];
+            let th = ws.td[i];
+            let lam = lambda_of(th, sigma);
+            out.values.push(lam);
+            out.residuals
+                .push((bl * ws.zrow[i]).abs() / (th * th * lam));
+        }
+        if out
+            .values
+            .iter()
+            .any(|v| !v.is_finite() || !(*v > 0.0 && *v < sigma))
+            || out.values.windows(2).any(|w| w[1] < w[0])
+        {
+            return Ok(false);
+        }
+        self.stats.values_only = true;
+        self.stats.shifted = true;
+        ws.hint = self.stats.lanczos_steps.max(1);
+        Ok(true)
+    }
+}
+
 fn grow_lock(ws: &mut Workspace, want: usize) {
     let n = ws.n;
     let lcap = (want + 4).min(n);
@@ -892,13 +1029,19 @@ fn lanczos_round(
     let mut m = 0;
     let mut next_check = ws.hint.saturating_sub(2).max(want_new + 2).min(cap);
     if ws.hint == 0 {
-        next_check = (want_new + 8).min(cap);
+        // the shifted operator separates the wanted values better: check sooner
+        let first = if ws.shift > 0.0 { 6 } else { 8 };
+        next_check = (want_new + first).min(cap);
     }
     let mut j = 0;
     while j < cap {
         // w = K^-1 M q_j
         ws.w.copy_from_slice(&ws.p[j * n..(j + 1) * n]);
-        env.chol_solve(&ws.lenv, &ws.dinv, &mut ws.w);
+        if ws.shift > 0.0 {
+            env.ldlt_solve(&ws.lenv, &ws.dinv, &mut ws.w);
+        } else {
+            env.chol_solve(&ws.lenv, &ws.dinv, &mut ws.w);
+        }
         stats.lanczos_steps += 1;
         let (mut alpha, ss) = reorth_pass(
             &ws.q,
@@ -992,7 +1135,7 @@ fn lanczos_round(
         if m >= next_check && m >= want_new {
             stats.checks += 1;
             let done = if opts.values_only && nlock == 0 {
-                converged_values(ws, m, want_new, opts.tol)
+                converged_values(ws, m, want_new, opts.tol, ws.shift)
             } else {
                 converged_est(ws, m, want_new, opts.tol)
             };
@@ -1015,7 +1158,7 @@ fn lanczos_round(
 /// the Kato-Temple form), must be below `VALUES_RTOL theta_i`; the residual itself below
 /// `tol_r theta_i` (`tol_r = max(tol, VALUES_RES_FLOOR)`) so that the gap is trusted only for
 /// pairs that are already close.
-fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
+fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: f64) -> bool {
     ws.td[..m].copy_from_slice(&ws.alpha[..m]);
     ws.te[..m - 1].copy_from_slice(&ws.beta[..m - 1]);
     ws.zrow[..m].iter_mut().for_each(|v| *v = 0.0);
@@ -1031,6 +1174,14 @@ fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool
     idx.sort_by(|&a, &b| td[b].total_cmp(&td[a]));
     let bl = ws.beta[m - 1];
     let tol_r = tol.max(VALUES_RES_FLOOR);
+    // Shifted operator: no Ritz value is more accurate than the rounding in applying it,
+    // ~ eps ||A||, and a shift near an eigenvalue makes ||A|| huge.
+    let floor = if sigma > 0.0 {
+        let anorm = ws.td[..m].iter().fold(0.0f64, |a, t| a.max(t.abs()));
+        SHIFT_ROUNDING * f64::EPSILON * anorm
+    } else {
+        0.0
+    };
     for r in 0..want.min(m) {
         let i = ws.idx[r];
         let th = ws.td[i];
@@ -1045,11 +1196,26 @@ fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool
             }
         }
         let bound = if gap > 0.0 { ri.min(ri * ri / gap) } else { ri };
-        if bound > VALUES_RTOL * th {
+        let bound = bound.max(floor);
+        // error of lambda = sigma -+ 1/theta: bound / theta^2 (for sigma = 0 the test reads
+        // bound <= VALUES_RTOL theta)
+        let lam = lambda_of(th, sigma);
+        if !(lam > 0.0) || bound > VALUES_RTOL * lam * th * th {
             return false;
         }
     }
     true
+}
+
+/// Eigenvalue of (K, M) from a Ritz value `theta` of the operator: `1/theta` for `K^-1 M`,
+/// `sigma - 1/theta` for `-(K - sigma M)^-1 M`.
+#[inline]
+fn lambda_of(theta: f64, sigma: f64) -> f64 {
+    if sigma > 0.0 {
+        sigma - 1.0 / theta
+    } else {
+        1.0 / theta
+    }
 }
 
 /// Relative eigenvalue error bound of [`converged_values`] (of theta, hence of lambda):
@@ -1766,6 +1932,101 @@ mod tests {
             let (f, _) = solve_values(&k, &m, nev);
             let r = check_values(&k, &m, &f, nev, 1e-9);
             prop_assert!(r.is_ok(), "values only: {}", r.unwrap_err());
+        }
+
+        /// The shifted solve at any shift either declines or agrees with the oracle.
+        #[test]
+        fn prop_shifted_declines_or_matches(seed in 0u64..1_000_000, ns in 5usize..24, loops in 0usize..4, nev in 1usize..6, pos in 0.0f64..1.0, near in 0usize..4) {
+            let (k, m) = random_frame(seed, ns, loops, 1).assemble();
+            let nev = nev.min(k.n() - 1);
+            let d = dense_eigen(&k.to_dense(), &m.to_dense(), (nev + 3).min(k.n())).unwrap();
+            let l = &d.values;
+            // anywhere from below lambda_nev to beyond lambda_nev+2, or right at an eigenvalue
+            let sigma = match near {
+                0 => l[nev - 1] * (1.0 + 1e-9),
+                1 => l[nev] * (1.0 - 1e-7),
+                _ => {
+                    let hi = *l.last().unwrap() * 1.2;
+                    0.5 * l[nev - 1] + pos * (hi - 0.5 * l[nev - 1])
+                }
+            };
+            let mut s = FastSolver::new(&k, &m).unwrap();
+            let mut out = FastEigen::empty();
+            if s.solve_values_shifted_into(&k, &m, nev, sigma, &mut out).unwrap() {
+                let r = check_values(&k, &m, &out, nev, 1e-9);
+                prop_assert!(r.is_ok(), "sigma {sigma:e} (dense {l:?}): {}", r.unwrap_err());
+            }
+        }
+    }
+
+    #[test]
+    fn shifted_solve_matches_dense_or_declines() {
+        let mut taken = 0;
+        let mut cases = 0;
+        for seed in 0..25u64 {
+            let (k, m) = random_frame(seed, 22, 3, 1).assemble();
+            let d = dense_eigen(&k.to_dense(), &m.to_dense(), 10).unwrap();
+            let l = &d.values;
+            for nev in [1, 2, 4, 6] {
+                let mut s = FastSolver::new(&k, &m).unwrap();
+                let mut out = FastEigen::empty();
+                // halfway to the next eigenvalue: the intended use
+                let mid = 0.5 * (l[nev - 1] + l[nev]);
+                if s.solve_values_shifted_into(&k, &m, nev, mid, &mut out)
+                    .unwrap()
+                {
+                    check_values(&k, &m, &out, nev, 1e-9)
+                        .unwrap_or_else(|e| panic!("seed {seed} nev {nev}: {e}"));
+                    assert!(s.stats().shifted);
+                    taken += 1;
+                }
+                cases += 1;
+                // one and two extra eigenvalues below the shift: still the lowest nev
+                for extra in [1, 2] {
+                    let sg = 0.5 * (l[nev - 1 + extra] + l[nev + extra]);
+                    if s.solve_values_shifted_into(&k, &m, nev, sg, &mut out)
+                        .unwrap()
+                    {
+                        check_values(&k, &m, &out, nev, 1e-9)
+                            .unwrap_or_else(|e| panic!("seed {seed} nev {nev} +{extra}: {e}"));
+                    }
+                }
+                // too low (lambda_nev above the shift) or far too high: declined
+                let low =
+                    0.5 * (l[nev - 2.min(nev)..].first().copied().unwrap_or(0.0) + l[nev - 1]);
+                if nev > 1 {
+                    assert!(!s
+                        .solve_values_shifted_into(&k, &m, nev, low, &mut out)
+                        .unwrap());
+                }
+                let high = 0.5 * (l[nev + 2] + l[nev + 3]);
+                assert!(!s
+                    .solve_values_shifted_into(&k, &m, nev, high, &mut out)
+                    .unwrap());
+            }
+        }
+        // random frames have clustered spectra (then one round at this shift may not converge)
+        assert!(
+            taken * 3 >= cases * 2,
+            "shifted solve taken {taken} of {cases}"
+        );
+    }
+
+    #[test]
+    fn shifted_solve_on_exactly_repeated_pairs_declines_or_matches() {
+        // single-vector Lanczos sees one copy of each pair; the inertia counts both
+        let (k, m) = column(20, 0.0).assemble();
+        let d = dense_eigen(&k.to_dense(), &m.to_dense(), 8).unwrap();
+        let l = &d.values;
+        for nev in [2, 4] {
+            let mut s = FastSolver::new(&k, &m).unwrap();
+            let mut out = FastEigen::empty();
+            let sg = 0.5 * (l[nev - 1] + l[nev]);
+            if s.solve_values_shifted_into(&k, &m, nev, sg, &mut out)
+                .unwrap()
+            {
+                check_values(&k, &m, &out, nev, 1e-9).unwrap();
+            }
         }
     }
 

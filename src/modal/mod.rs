@@ -3,7 +3,9 @@
 //! * [`dense::dense_eigen`]: the dense oracle (Cholesky of K, eigen of `L^-1 M L^-T`).
 //! * [`fast::FastSolver`]: the fast path: RCM ordering + envelope Cholesky + shift-invert
 //!   Lanczos with full reorthogonalisation, locking, a final Rayleigh-Ritz and a
-//!   Sturm-sequence check (from the `modal` scratch crate).
+//!   Sturm-sequence check; for eigenvalues only, the values straight from the Lanczos
+//!   tridiagonal ([`fast::FastOptions::values_only`]) or one LDLt of `K - sigma M` whose
+//!   inertia is the count check ([`fast::FastSolver::solve_values_shifted_into`]).
 
 pub mod dense;
 pub mod describe;

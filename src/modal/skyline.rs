@@ -101,6 +101,23 @@ impl Envelope {
     /// In-place LDLt without pivoting; returns the number of negative pivots,
     /// or `Err(i)` on a (numerically) zero pivot. `dinv` receives `1/D_i`.
     pub fn ldlt_inertia(&self, a: &mut [f64], dinv: &mut [f64]) -> Result<usize, usize> {
+        self.ldlt_inertia_rtol(a, dinv, 1e-14, &mut 0.0)
+    }
+
+    /// [`Envelope::ldlt_inertia`] with the pivot test `|D_i| <= rtol |a_ii|` as failure.
+    /// The unit lower factor is left in the off-diagonal entries, `D_i` on the diagonal.
+    /// `growth` receives `max_i (L |D| L^T)_ii / |a_ii|`: 1 for a positive definite matrix, and
+    /// (as `L |D| L^T` is semi-definite, its entries are bounded by its diagonal) the factor by
+    /// which the factorization's backward error `~ eps |L||D||L^T|` exceeds `eps |A|` when
+    /// the matrix is indefinite and unpivoted.
+    pub fn ldlt_inertia_rtol(
+        &self,
+        a: &mut [f64],
+        dinv: &mut [f64],
+        rtol: f64,
+        growth: &mut f64,
+    ) -> Result<usize, usize> {
+        *growth = 0.0;
         let (first, ptr) = (&self.first, &self.ptr);
         let mut neg = 0;
         for i in 0..self.n {
@@ -117,15 +134,18 @@ impl Envelope {
             }
             let aii = row[i - fi];
             let mut d = aii;
+            let mut dabs = 0.0;
             for j in fi..i {
                 let c = row[j - fi];
                 let l = c * dinv[j];
                 d -= c * l;
+                dabs += (c * l).abs();
                 row[j - fi] = l;
             }
-            if !d.is_finite() || d.abs() <= 1e-14 * aii.abs() {
+            if !d.is_finite() || d.abs() <= rtol * aii.abs() {
                 return Err(i);
             }
+            *growth = growth.max((dabs + d.abs()) / aii.abs());
             if d < 0.0 {
                 neg += 1;
             }
@@ -149,6 +169,26 @@ impl Envelope {
             let row = &l[ptr[i]..ptr[i + 1] - 1];
             let xi = x[i] * dinv[i];
             x[i] = xi;
+            axpy(-xi, row, &mut x[fi..i]);
+        }
+    }
+
+    /// Solve `L D L^T x = b` in place (`l` from [`Envelope::ldlt_inertia_rtol`], `dinv` the
+    /// pivots' inverses; negated `dinv` gives `-(L D L^T)^-1 b`).
+    pub fn ldlt_solve(&self, l: &[f64], dinv: &[f64], x: &mut [f64]) {
+        let (first, ptr) = (&self.first, &self.ptr);
+        for i in 0..self.n {
+            let fi = first[i];
+            let row = &l[ptr[i]..ptr[i + 1] - 1];
+            x[i] -= dot(row, &x[fi..i]);
+        }
+        for (xi, d) in x.iter_mut().zip(dinv) {
+            *xi *= d;
+        }
+        for i in (0..self.n).rev() {
+            let fi = first[i];
+            let row = &l[ptr[i]..ptr[i + 1] - 1];
+            let xi = x[i];
             axpy(-xi, row, &mut x[fi..i]);
         }
     }
@@ -225,6 +265,13 @@ mod tests {
         }
         let ev = d.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
         assert_eq!(neg, ev.iter().filter(|&&v| v < 0.0).count());
+        // the indefinite factor solves: (L D L^T) x = S x0
+        let mut b2 = vec![0.0; n];
+        env.symv(&s, &x0, &mut b2);
+        env.ldlt_solve(&s2, &dinv, &mut b2);
+        for i in 0..n {
+            assert!((b2[i] - x0[i]).abs() < 1e-9, "{i}: {} vs {}", b2[i], x0[i]);
+        }
         // not PD detected
         let mut s3 = s.clone();
         assert!(env.cholesky(&mut s3, &mut dinv, 1e-13).is_err());
