@@ -1159,19 +1159,9 @@ fn lanczos_round(
 /// `tol_r theta_i` (`tol_r = max(tol, VALUES_RES_FLOOR)`) so that the gap is trusted only for
 /// pairs that are already close.
 fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: f64) -> bool {
-    ws.td[..m].copy_from_slice(&ws.alpha[..m]);
-    ws.te[..m - 1].copy_from_slice(&ws.beta[..m - 1]);
-    ws.zrow[..m].iter_mut().for_each(|v| *v = 0.0);
-    ws.zrow[m - 1] = 1.0;
-    if !tql(&mut ws.td, &mut ws.te, m, &mut ws.zrow, 1) {
+    if !ritz_bottom(ws, m) {
         return false;
     }
-    let idx = &mut ws.idx[..m];
-    for (i, v) in idx.iter_mut().enumerate() {
-        *v = i;
-    }
-    let td = &ws.td;
-    idx.sort_by(|&a, &b| td[b].total_cmp(&td[a]));
     let bl = ws.beta[m - 1];
     let tol_r = tol.max(VALUES_RES_FLOOR);
     // Shifted operator: no Ritz value is more accurate than the rounding in applying it,
@@ -1224,8 +1214,10 @@ const VALUES_RTOL: f64 = 1e-13;
 /// Residual a pair must reach before its gap-based bound is trusted.
 const VALUES_RES_FLOOR: f64 = 1e-6;
 
-/// Cheap convergence test on T_m: QL tracking the last eigenvector row.
-fn converged_est(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
+/// Eigenvalues of `T_m` into `ws.td`, their descending order into `ws.idx`, the bottom
+/// components of their eigenvectors into `ws.zrow` (QL tracking the last row only). False if
+/// the QL iteration did not converge.
+fn ritz_bottom(ws: &mut Workspace, m: usize) -> bool {
     ws.td[..m].copy_from_slice(&ws.alpha[..m]);
     ws.te[..m - 1].copy_from_slice(&ws.beta[..m - 1]);
     ws.zrow[..m].iter_mut().for_each(|v| *v = 0.0);
@@ -1239,8 +1231,16 @@ fn converged_est(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
     }
     let td = &ws.td;
     idx.sort_by(|&a, &b| td[b].total_cmp(&td[a]));
+    true
+}
+
+/// Cheap convergence test on T_m: QL tracking the last eigenvector row.
+fn converged_est(ws: &mut Workspace, m: usize, want: usize, tol: f64) -> bool {
+    if !ritz_bottom(ws, m) {
+        return false;
+    }
     let bl = ws.beta[m - 1];
-    for &i in idx.iter().take(want) {
+    for &i in ws.idx[..m].iter().take(want) {
         let th = ws.td[i];
         if !(th > 0.0) || (bl * ws.zrow[i]).abs() > tol * th {
             return false;
