@@ -304,9 +304,7 @@ impl PoseSession<'_> {
         let t0 = Instant::now();
         let mech = build(&self.model.design, pose, self.model.mesh)?;
         let t1 = Instant::now();
-        self.model
-            .plan
-            .assemble_into(&mech.frame, &mut self.ws, &mut self.k, &mut self.m)?;
+        self.assemble_prepared(&mech.frame, nev)?;
         let t2 = Instant::now();
         self.solve_values(nev)?;
         let t3 = Instant::now();
@@ -320,15 +318,32 @@ impl PoseSession<'_> {
     fn frequency_values(&mut self, pose: Pose, nev: usize) -> Result<Vec<f64>, AnalysisError> {
         self.reset();
         let mech = build(&self.model.design, pose, self.model.mesh)?;
-        self.model
-            .plan
-            .assemble_into(&mech.frame, &mut self.ws, &mut self.k, &mut self.m)?;
+        self.assemble_prepared(&mech.frame, nev)?;
         self.solve_values(nev)?;
         Ok(self.out.values.clone())
     }
 
-    /// The modal part of [`PoseSession::frequency_values`] on the assembled K and M (into
-    /// `self.out`).
+    /// Assemble straight into the solver's envelope arrays (no CSR copy, no scatter).
+    fn assemble_prepared(
+        &mut self,
+        frame: &crate::fe::Frame,
+        nev: usize,
+    ) -> Result<(), AnalysisError> {
+        let sym = &self.model.symbolic;
+        let (kb, mb) = self.solver.prepared_buffers(nev);
+        self.model.plan.assemble_remapped(
+            frame,
+            &mut self.ws,
+            kb,
+            mb,
+            sym.k_positions(),
+            sym.m_positions(),
+        )?;
+        Ok(())
+    }
+
+    /// The modal part of [`PoseSession::frequency_values`] on the K and M written by
+    /// [`PoseSession::assemble_prepared`] (into `self.out`).
     fn solve_values(&mut self, nev: usize) -> Result<(), AnalysisError> {
         // The home pose's gap above mode nev, then the next one (when lambda_nev has risen
         // past the first shift at this pose, the second still has nev to nev + 2 below it).
@@ -341,15 +356,14 @@ impl PoseSession<'_> {
         {
             if self
                 .solver
-                .solve_values_shifted_into(&self.k, &self.m, nev, sigma, &mut self.out)?
+                .solve_values_shifted_prepared(nev, sigma, &mut self.out)?
             {
                 return Ok(());
             }
             self.solver.reset_history();
         }
         self.solver.options_mut().values_only = true;
-        self.solver
-            .solve_into(&self.k, &self.m, nev, None, &mut self.out)?;
+        self.solver.solve_prepared_into(nev, &mut self.out)?;
         Ok(())
     }
 

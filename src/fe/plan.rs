@@ -474,6 +474,47 @@ impl AssemblyPlan {
                 "frame or matrices do not match the assembly plan".into(),
             ));
         }
+        self.assemble_values(frame, ws, k.values_mut(), m.values_mut(), None)
+    }
+
+    /// As [`AssemblyPlan::assemble_into`], but entry `q` of K's (M's) upper-triangle CSR values
+    /// lands at `kout[kpos[q]]` (`mout[mpos[q]]`): an assembly straight into another storage
+    /// of the same pattern (the fast solver's envelope), without the CSR copy and its scatter.
+    /// `kpos`, `mpos` must be injective; `kout`, `mout` are zeroed first.
+    pub fn assemble_remapped(
+        &self,
+        frame: &Frame,
+        ws: &mut PlanWorkspace,
+        kout: &mut [f64],
+        mout: &mut [f64],
+        kpos: &[usize],
+        mpos: &[usize],
+    ) -> Result<(), FeError> {
+        let ok = |pos: &[usize], out: &[f64], pat: &SymSparse| {
+            pos.len() == pat.nnz() && pos.iter().all(|&p| p < out.len())
+        };
+        if frame.nodes.len() != self.nodes
+            || frame.bodies.len() != self.bodies
+            || frame.beams.len() != self.beams
+            || frame.joints.len() != self.joints
+            || !ok(kpos, kout, &self.k0)
+            || !ok(mpos, mout, &self.m0)
+        {
+            return Err(FeError::BadJoint(
+                "frame or target storage do not match the assembly plan".into(),
+            ));
+        }
+        self.assemble_values(frame, ws, kout, mout, Some((kpos, mpos)))
+    }
+
+    fn assemble_values(
+        &self,
+        frame: &Frame,
+        ws: &mut PlanWorkspace,
+        kv: &mut [f64],
+        mv: &mut [f64],
+        remap: Option<(&[usize], &[usize])>,
+    ) -> Result<(), FeError> {
         if ws.t.len() != self.t_len {
             ws.t = vec![0.0; self.t_len];
             ws.coef = vec![0.0; self.ncoef];
@@ -499,10 +540,12 @@ impl AssemblyPlan {
                 }
             }
         }
-        let kv = k.values_mut();
         kv.iter_mut().for_each(|v| *v = 0.0);
-        let mv = m.values_mut();
         mv.iter_mut().for_each(|v| *v = 0.0);
+        let (kr, mr) = match remap {
+            Some((a, b)) => (Some(a), Some(b)),
+            None => (None, None),
+        };
         for (i, (bm, p)) in frame.beams.iter().zip(&self.beam_plans).enumerate() {
             let (p1, p2) = (frame.nodes[bm.n1], frame.nodes[bm.n2]);
             let (re, l) = local_frame(&p1, &p2, &bm.width_dir).ok_or(FeError::DegenerateBeam(i))?;
@@ -540,7 +583,7 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map[..nm], kv);
+            scatter_upper(p.nc, &ws.out, &p.map[..nm], kr, kv);
             congruence(
                 p,
                 me.as_slice(),
@@ -551,7 +594,7 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map[nm..], mv);
+            scatter_upper(p.nc, &ws.out, &p.map[nm..], mr, mv);
         }
         for (body, p) in frame.bodies.iter().zip(&self.body_plans) {
             let mb = body.mass_matrix();
@@ -565,7 +608,7 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map, mv);
+            scatter_upper(p.nc, &ws.out, &p.map, mr, mv);
         }
         Ok(())
     }
@@ -693,12 +736,24 @@ fn congruence(
 }
 
 #[inline]
-fn scatter_upper(nc: usize, out: &[f64], map: &[u32], vals: &mut [f64]) {
+fn scatter_upper(nc: usize, out: &[f64], map: &[u32], remap: Option<&[usize]>, vals: &mut [f64]) {
     let mut idx = 0;
-    for p in 0..nc {
-        for q in p..nc {
-            vals[map[idx] as usize] += out[p * nc + q];
-            idx += 1;
+    match remap {
+        None => {
+            for p in 0..nc {
+                for q in p..nc {
+                    vals[map[idx] as usize] += out[p * nc + q];
+                    idx += 1;
+                }
+            }
+        }
+        Some(r) => {
+            for p in 0..nc {
+                for q in p..nc {
+                    vals[r[map[idx] as usize]] += out[p * nc + q];
+                    idx += 1;
+                }
+            }
         }
     }
 }
@@ -712,6 +767,34 @@ mod tests {
 
     /// The plan reproduces the triplet assembly (same coordinate numbering) at several poses
     /// and meshes, from one plan per mesh.
+    #[test]
+    fn remapped_assembly_is_the_csr_values_moved() {
+        let d = Design::default();
+        let plan = AssemblyPlan::new(&build(&d, Pose::HOME, 1).unwrap().frame).unwrap();
+        let (mut k, mut m) = plan.pattern();
+        let mut ws = PlanWorkspace::default();
+        let f = build(&d, Pose::new(0.2, -0.3), 1).unwrap().frame;
+        plan.assemble_into(&f, &mut ws, &mut k, &mut m).unwrap();
+        // a reversal with gaps: every entry to its own slot of a larger array
+        let (nk, nm) = (k.nnz(), m.nnz());
+        let kpos: Vec<usize> = (0..nk).map(|q| 2 * (nk - 1 - q) + 1).collect();
+        let mpos: Vec<usize> = (0..nm).map(|q| 3 * q).collect();
+        let (mut ko, mut mo) = (vec![7.0; 2 * nk], vec![7.0; 3 * nm]);
+        plan.assemble_remapped(&f, &mut ws, &mut ko, &mut mo, &kpos, &mpos)
+            .unwrap();
+        for q in 0..nk {
+            assert_eq!(ko[kpos[q]], k.values()[q]);
+            assert_eq!(ko[2 * (nk - 1 - q)], 0.0);
+        }
+        for q in 0..nm {
+            assert_eq!(mo[mpos[q]], m.values()[q]);
+        }
+        // a map that does not fit the target is refused
+        assert!(plan
+            .assemble_remapped(&f, &mut ws, &mut ko[..nk], &mut mo, &kpos, &mpos)
+            .is_err());
+    }
+
     #[test]
     fn plan_matches_triplet_assembly() {
         let d = Design::default();

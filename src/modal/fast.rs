@@ -281,6 +281,15 @@ impl Symbolic {
     pub fn n(&self) -> usize {
         self.n
     }
+    /// Envelope position of each stored (upper-triangle CSR) entry of the analysed K, for an
+    /// assembly straight into [`FastSolver::prepared_buffers`].
+    pub fn k_positions(&self) -> &[usize] {
+        &self.k_map
+    }
+    /// As [`Symbolic::k_positions`] for M.
+    pub fn m_positions(&self) -> &[usize] {
+        &self.m_map
+    }
     /// True if `(k, m)` have exactly the sparsity pattern this analysis was made for (the
     /// analysis is a function of the pattern alone, so it can be reused for them).
     pub fn matches(&self, k: &SymSparse, m: &SymSparse) -> bool {
@@ -555,14 +564,17 @@ impl FastSolver {
         if !k.all_finite() || !m.all_finite() {
             return Err(ModalError::NonFinite("K, M or eigenpairs"));
         }
-        self.stats = SolveStats::default();
+        self.load(k, m, nev)?;
+        self.solve_loaded(Some(k), nev, warm, out)
+    }
+
+    /// Scatter K and M into the envelope workspace (and M into its CSR copy when the pattern
+    /// is the analysed one), with room for `want` pairs.
+    fn load(&mut self, k: &SymSparse, m: &SymSparse, want: usize) -> Result<(), ModalError> {
         let opts = self.opts.clone();
-        self.ws.ensure(&self.sym, nev, &opts);
+        self.ws.ensure(&self.sym, want, &opts);
         let sym = &self.sym;
         let ws = &mut self.ws;
-        let env = &sym.env;
-        ws.rng = 0x1234_5678_9abc_def0;
-        ws.shift = 0.0;
         sym.scatter(k, &sym.k_rp, &sym.k_ci, &sym.k_map, &mut ws.kenv)?;
         sym.scatter(m, &sym.m_rp, &sym.m_ci, &sym.m_map, &mut ws.menv)?;
         ws.csr = k.row_ptr() == &sym.k_rp[..]
@@ -573,6 +585,65 @@ impl FastSolver {
             // K's copy only when Ritz vectors are formed (not on the values-only path)
             sym.mc.fill(m.values(), &mut ws.mval);
         }
+        Ok(())
+    }
+
+    /// The envelope-ordered value arrays of K and M (lower triangle, positions from
+    /// [`Symbolic::k_positions`]), for an assembly that writes them directly; then
+    /// [`FastSolver::solve_prepared_into`] or [`FastSolver::solve_values_shifted_prepared`].
+    /// The matrix products then run on the envelope (no CSR copy).
+    pub fn prepared_buffers(&mut self, want: usize) -> (&mut [f64], &mut [f64]) {
+        let opts = self.opts.clone();
+        let want = (want + SHIFT_EXTRA).min(self.sym.n).max(1);
+        self.ws.ensure(&self.sym, want, &opts);
+        self.ws.csr = false;
+        (&mut self.ws.kenv, &mut self.ws.menv)
+    }
+
+    fn prepared_finite(&self) -> bool {
+        self.ws
+            .kenv
+            .iter()
+            .chain(&self.ws.menv)
+            .all(|v| v.is_finite())
+    }
+
+    /// [`FastSolver::solve_into`] on the matrices written through
+    /// [`FastSolver::prepared_buffers`] (cold start).
+    pub fn solve_prepared_into(
+        &mut self,
+        nev: usize,
+        out: &mut FastEigen,
+    ) -> Result<(), ModalError> {
+        if nev == 0 || nev > self.sym.n {
+            return Err(ModalError::InvalidInput("nev must be in 1..=n"));
+        }
+        if !self.prepared_finite() {
+            return Err(ModalError::NonFinite("K, M or eigenpairs"));
+        }
+        let opts = self.opts.clone();
+        self.ws.ensure(&self.sym, nev, &opts);
+        self.ws.csr = false;
+        self.solve_loaded(None, nev, None, out)
+    }
+
+    /// The solve proper on the loaded envelope values; `k` is needed for K's CSR copy when
+    /// `ws.csr`.
+    fn solve_loaded(
+        &mut self,
+        k: Option<&SymSparse>,
+        nev: usize,
+        warm: Option<&FastEigen>,
+        out: &mut FastEigen,
+    ) -> Result<(), ModalError> {
+        let n = self.sym.n;
+        self.stats = SolveStats::default();
+        let opts = self.opts.clone();
+        let sym = &self.sym;
+        let ws = &mut self.ws;
+        let env = &sym.env;
+        ws.rng = 0x1234_5678_9abc_def0;
+        ws.shift = 0.0;
         ws.lenv.copy_from_slice(&ws.kenv);
         env.cholesky(&mut ws.lenv, &mut ws.dinv, PIVOT_RTOL)
             .map_err(|i| ModalError::NotPositiveDefinite {
@@ -607,7 +678,7 @@ impl FastSolver {
             ws.random_fill();
         }
 
-        let mut kval_ready = !ws.csr;
+        let mut kval_ready = !ws.csr || k.is_none();
         let mut want = nev;
         let mut nlock = 0usize;
         let mut converged = false;
@@ -625,7 +696,9 @@ impl FastSolver {
                 self.stats.sturm_misses += 1;
             }
             if !kval_ready {
-                sym.kc.fill(k.values(), &mut ws.kval);
+                if let Some(k) = k {
+                    sym.kc.fill(k.values(), &mut ws.kval);
+                }
                 kval_ready = true;
             }
             let (added, tn) = extract_ritz(sym, ws, nlock, want_new, ro.m)?;
@@ -799,24 +872,42 @@ impl FastSolver {
         if !k.all_finite() || !m.all_finite() {
             return Err(ModalError::NonFinite("K, M or eigenpairs"));
         }
+        // room for every count accepted below: `ensure` reallocates (and zeroes) on growth
+        self.load(k, m, (nev + SHIFT_EXTRA).min(n))?;
+        Ok(self.shifted_loaded(nev, sigma, out))
+    }
+
+    /// [`FastSolver::solve_values_shifted_into`] on the matrices written through
+    /// [`FastSolver::prepared_buffers`] (which must have been asked for at least `nev`).
+    pub fn solve_values_shifted_prepared(
+        &mut self,
+        nev: usize,
+        sigma: f64,
+        out: &mut FastEigen,
+    ) -> Result<bool, ModalError> {
+        let n = self.sym.n;
+        if nev == 0 || nev >= n || self.ws.lcap < (nev + SHIFT_EXTRA).min(n) {
+            return Err(ModalError::InvalidInput("nev must be in 1..n"));
+        }
+        if !self.prepared_finite() {
+            return Err(ModalError::NonFinite("K, M or eigenpairs"));
+        }
+        if !(sigma > 0.0 && sigma.is_finite()) {
+            return Ok(false);
+        }
+        self.ws.csr = false;
+        Ok(self.shifted_loaded(nev, sigma, out))
+    }
+
+    fn shifted_loaded(&mut self, nev: usize, sigma: f64, out: &mut FastEigen) -> bool {
+        let n = self.sym.n;
         self.stats = SolveStats::default();
         let mut opts = self.opts.clone();
         opts.values_only = true;
-        // room for every count accepted below: `ensure` reallocates (and zeroes) on growth
-        self.ws.ensure(&self.sym, (nev + SHIFT_EXTRA).min(n), &opts);
         let sym = &self.sym;
         let ws = &mut self.ws;
         ws.rng = 0x1234_5678_9abc_def0;
         ws.shift = 0.0;
-        sym.scatter(k, &sym.k_rp, &sym.k_ci, &sym.k_map, &mut ws.kenv)?;
-        sym.scatter(m, &sym.m_rp, &sym.m_ci, &sym.m_map, &mut ws.menv)?;
-        ws.csr = k.row_ptr() == &sym.k_rp[..]
-            && k.col_idx() == &sym.k_ci[..]
-            && m.row_ptr() == &sym.m_rp[..]
-            && m.col_idx() == &sym.m_ci[..];
-        if ws.csr {
-            sym.mc.fill(m.values(), &mut ws.mval);
-        }
         for ((l, &kv), &mv) in ws.lenv.iter_mut().zip(&ws.kenv).zip(&ws.menv) {
             *l = kv - sigma * mv;
         }
@@ -833,7 +924,7 @@ impl FastSolver {
             {
                 neg
             }
-            _ => return Ok(false),
+            _ => return false,
         };
 
         ws.dinv.iter_mut().for_each(|d| *d = -*d);
@@ -845,7 +936,7 @@ impl FastSolver {
         ws.shift = 0.0;
         let m = match ro {
             Ok(ro) if ro.converged && ro.m > want => ro.m,
-            _ => return Ok(false),
+            _ => return false,
         };
         let bl = ws.beta[m - 1];
         if out.vectors.nrows() != n || out.vectors.ncols() != 0 {
@@ -869,12 +960,12 @@ impl FastSolver {
             .any(|v| !v.is_finite() || !(*v > 0.0 && *v < sigma))
             || out.values.windows(2).any(|w| w[1] < w[0])
         {
-            return Ok(false);
+            return false;
         }
         self.stats.values_only = true;
         self.stats.shifted = true;
         ws.hint = self.stats.lanczos_steps.max(1);
-        Ok(true)
+        true
     }
 }
 
