@@ -77,6 +77,23 @@ fn fast_phases_us(
     Ok(t.map(|mut v| median(&mut v)))
 }
 
+/// The machine's undisturbed speed, for context beside the median (a shared VM has phases in
+/// which everything runs up to twice as slow): the 25th percentile of the per-sweep medians
+/// of [`fast_us_per_pose`]'s measurement.
+fn quiet_us_per_pose(
+    model: &FastModel,
+    poses: &[Pose],
+    nev: usize,
+    reps: usize,
+) -> Result<f64, CliError> {
+    let mut sweeps = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        sweeps.push(fast_us_per_pose(model, poses, nev, 1)?);
+    }
+    sweeps.sort_by(f64::total_cmp);
+    Ok(sweeps[sweeps.len() / 4])
+}
+
 fn dense_us_per_pose(
     study: &Study,
     mesh: usize,
@@ -187,6 +204,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     const REPS_POSE: usize = 40;
     const REPS_DESIGN: usize = 60;
     let us_fast = fast_us_per_pose(&model, &poses, nev, REPS_POSE)?;
+    let us_quiet = quiet_us_per_pose(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
@@ -291,6 +309,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         "poses": poses.len(),
         "nev": nev,
         "us_per_pose": us_fast,
+        "us_per_pose_quiet": us_quiet,
         "us_per_pose_nev1": us_fast1,
         "us_per_pose_dense": us_dense,
         "us_per_pose_phases": {"frame": phases[0], "assembly": phases[1], "solve": phases[2]},
@@ -334,9 +353,10 @@ fn f(v: &Value) -> f64 {
 fn table(j: &Value, targets: &[(&str, bool, String)]) -> String {
     let mut s = String::new();
     s += &format!(
-        "per pose (1 thread, n = {}, nev 4): fast {:.1} us, dense {:.1} us ({:.0}x); nev 1: {:.1} us\n",
+        "per pose (1 thread, n = {}, nev 4): fast {:.1} us (quietest quarter {:.1} us), dense {:.1} us ({:.0}x); nev 1: {:.1} us\n",
         j["n"],
         f(&j["us_per_pose"]),
+        f(&j["us_per_pose_quiet"]),
         f(&j["us_per_pose_dense"]),
         f(&j["us_per_pose_dense"]) / f(&j["us_per_pose"]),
         f(&j["us_per_pose_nev1"]),
@@ -404,6 +424,10 @@ fn markdown(
         "| one pose, 1 thread, nev 4 [us] | {:.1} | {:.1} |\n",
         f(&j["us_per_pose"]),
         f(&j["us_per_pose_dense"])
+    );
+    s += &format!(
+        "| one pose, 1 thread, nev 4, quietest quarter of the sweeps (25th percentile of per-sweep medians) [us] | {:.1} | |\n",
+        f(&j["us_per_pose_quiet"])
     );
     s += &format!(
         "| one pose, 1 thread, nev 1 [us] | {:.1} | |\n",
