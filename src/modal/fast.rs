@@ -1666,6 +1666,20 @@ mod tests {
         (0..x.nrows()).map(|i| x[(i, j)]).collect()
     }
 
+    /// The first `nev` eigenvalues agree to `tol` relative.
+    fn values_agree(fast: &[f64], dense: &[f64], nev: usize, tol: f64) -> Result<(), String> {
+        for i in 0..nev {
+            let rel = (fast[i] - dense[i]).abs() / dense[i].abs();
+            if !(rel <= tol) {
+                return Err(format!(
+                    "eig {i}: fast {} dense {} rel {rel:e}\nfast {fast:?}\ndense {dense:?}",
+                    fast[i], dense[i]
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Full check of a fast solution against the dense oracle.
     fn check(
         k: &SymSparse,
@@ -1679,15 +1693,7 @@ mod tests {
         if f.values.len() != nev || f.vectors.ncols() != nev || f.vectors.nrows() != k.n() {
             return Err("bad shape".into());
         }
-        for i in 0..nev {
-            let rel = (f.values[i] - d.values[i]).abs() / d.values[i].abs();
-            if !(rel <= tol) {
-                return Err(format!(
-                    "eig {i}: fast {} dense {} rel {rel:e}\nfast {:?}\ndense {:?}",
-                    f.values[i], d.values[i], f.values, d.values
-                ));
-            }
-        }
+        values_agree(&f.values, &d.values, nev, tol)?;
         // M-orthonormality
         for a in 0..nev {
             for b in 0..=a {
@@ -2142,15 +2148,7 @@ mod tests {
         if f.values.len() != nev || f.residuals.len() != nev {
             return Err("bad shape".into());
         }
-        for i in 0..nev {
-            let rel = (f.values[i] - d.values[i]).abs() / d.values[i].abs();
-            if !(rel <= tol) {
-                return Err(format!(
-                    "eig {i}: fast {} dense {} rel {rel:e}\nfast {:?}\ndense {:?}",
-                    f.values[i], d.values[i], f.values, d.values
-                ));
-            }
-        }
+        values_agree(&f.values, &d.values, nev, tol)?;
         Ok(())
     }
 
