@@ -381,10 +381,9 @@ impl PoseSession<'_> {
                 .map(hz)
                 .collect());
         }
-        self.solver.options_mut().values_only = false;
-        let mech = build(&self.model.design, pose, self.model.mesh)?;
+        // a chain: the next pose starts from this one's vectors
         Ok(self
-            .solve_frame(&mech.frame, nev, warm)?
+            .solve(pose, nev, warm)?
             .values
             .iter()
             .map(|&l| hz(l))

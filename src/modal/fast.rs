@@ -577,10 +577,7 @@ impl FastSolver {
         let ws = &mut self.ws;
         sym.scatter(k, &sym.k_rp, &sym.k_ci, &sym.k_map, &mut ws.kenv)?;
         sym.scatter(m, &sym.m_rp, &sym.m_ci, &sym.m_map, &mut ws.menv)?;
-        ws.csr = k.row_ptr() == &sym.k_rp[..]
-            && k.col_idx() == &sym.k_ci[..]
-            && m.row_ptr() == &sym.m_rp[..]
-            && m.col_idx() == &sym.m_ci[..];
+        ws.csr = sym.matches(k, m);
         if ws.csr {
             // K's copy only when Ritz vectors are formed (not on the values-only path)
             sym.mc.fill(m.values(), &mut ws.mval);
@@ -938,22 +935,9 @@ impl FastSolver {
             Ok(ro) if ro.converged && ro.m > want => ro.m,
             _ => return false,
         };
-        let bl = ws.beta[m - 1];
-        if out.vectors.nrows() != n || out.vectors.ncols() != 0 {
-            out.vectors = faer::Mat::zeros(n, 0);
-        }
-        out.values.clear();
-        out.residuals.clear();
-        // the wanted theta are the nev largest (ws.idx, descending); lambda ascends as theta
-        // falls, so walk them backwards
-        for r in (want - nev..want).rev() {
-            let i = ws.idx[r];
-            let th = ws.td[i];
-            let lam = lambda_of(th, sigma);
-            out.values.push(lam);
-            out.residuals
-                .push((bl * ws.zrow[i]).abs() / (th * th * lam));
-        }
+        // the wanted theta are the want largest (ws.idx, descending); lambda ascends as
+        // theta falls, so walk the lowest nev backwards
+        write_values(ws, n, m, sigma, (want - nev..want).rev(), out);
         if out
             .values
             .iter()
@@ -1066,6 +1050,38 @@ fn reorth_pass(
 /// ("twice is enough" with a cheap Pythagorean test in place of an extra M-product).
 const REORTH_RATIO2: f64 = 1e4;
 
+/// `ws.w` = `ws.start` M-orthogonalised against the locked vectors and the first `j` Lanczos
+/// vectors, `ws.pw = M ws.w`; returns its squared M-norm.
+fn start_direction(sym: &Symbolic, ws: &mut Workspace, nlock: usize, j: usize) -> f64 {
+    let n = ws.n;
+    ws.w.copy_from_slice(&ws.start);
+    reorth(
+        &ws.q,
+        &ws.p,
+        &ws.ly,
+        &ws.lmy,
+        nlock,
+        j,
+        n,
+        &mut ws.w,
+        &mut ws.coef,
+    );
+    matv(
+        &sym.mc, &ws.mval, ws.csr, &sym.env, &ws.menv, &ws.w, &mut ws.pw,
+    );
+    dot(&ws.w, &ws.pw)
+}
+
+/// Lanczos vector `j` = `s ws.w`, and its M-image `s ws.pw`.
+fn store_basis(ws: &mut Workspace, j: usize, s: f64) {
+    let n = ws.n;
+    let (q, p) = (&mut ws.q[j * n..(j + 1) * n], &mut ws.p[j * n..(j + 1) * n]);
+    for i in 0..n {
+        q[i] = ws.w[i] * s;
+        p[i] = ws.pw[i] * s;
+    }
+}
+
 /// One Lanczos run from `ws.start`, deflated against the `nlock` locked vectors.
 fn lanczos_round(
     sym: &Symbolic,
@@ -1081,20 +1097,7 @@ fn lanczos_round(
     // initial vector
     let mut tries = 0;
     loop {
-        ws.w.copy_from_slice(&ws.start);
-        reorth(
-            &ws.q,
-            &ws.p,
-            &ws.ly,
-            &ws.lmy,
-            nlock,
-            0,
-            n,
-            &mut ws.w,
-            &mut ws.coef,
-        );
-        matv(&sym.mc, &ws.mval, ws.csr, env, &ws.menv, &ws.w, &mut ws.pw);
-        let b2 = dot(&ws.w, &ws.pw);
+        let b2 = start_direction(sym, ws, nlock, 0);
         let nn = dot(&ws.w, &ws.w);
         if b2 < 0.0 {
             return Err(ModalError::NotPositiveDefinite {
@@ -1103,11 +1106,7 @@ fn lanczos_round(
             });
         }
         if b2 > 0.0 && b2.is_finite() && nn > 0.0 {
-            let s = 1.0 / b2.sqrt();
-            for i in 0..n {
-                ws.q[i] = ws.w[i] * s;
-                ws.p[i] = ws.pw[i] * s;
-            }
+            store_basis(ws, 0, 1.0 / b2.sqrt());
             break;
         }
         tries += 1;
@@ -1187,27 +1186,9 @@ fn lanczos_round(
             let mut ok = false;
             for _ in 0..3 {
                 ws.random_fill();
-                ws.w.copy_from_slice(&ws.start);
-                reorth(
-                    &ws.q,
-                    &ws.p,
-                    &ws.ly,
-                    &ws.lmy,
-                    nlock,
-                    m,
-                    n,
-                    &mut ws.w,
-                    &mut ws.coef,
-                );
-                matv(&sym.mc, &ws.mval, ws.csr, env, &ws.menv, &ws.w, &mut ws.pw);
-                let b2 = dot(&ws.w, &ws.pw);
+                let b2 = start_direction(sym, ws, nlock, m);
                 if b2 > 0.0 && b2.is_finite() {
-                    let s = 1.0 / b2.sqrt();
-                    let (q, p) = (&mut ws.q[m * n..(m + 1) * n], &mut ws.p[m * n..(m + 1) * n]);
-                    for i in 0..n {
-                        q[i] = ws.w[i] * s;
-                        p[i] = ws.pw[i] * s;
-                    }
+                    store_basis(ws, m, 1.0 / b2.sqrt());
                     ok = true;
                     break;
                 }
@@ -1216,12 +1197,7 @@ fn lanczos_round(
                 break;
             }
         } else {
-            let s = 1.0 / beta;
-            let (q, p) = (&mut ws.q[m * n..(m + 1) * n], &mut ws.p[m * n..(m + 1) * n]);
-            for i in 0..n {
-                q[i] = ws.w[i] * s;
-                p[i] = ws.pw[i] * s;
-            }
+            store_basis(ws, m, 1.0 / beta);
         }
         if m >= next_check && m >= want_new {
             stats.checks += 1;
@@ -1615,23 +1591,44 @@ fn values_from_tridiagonal(
             _ => return Ok(false),
         }
     }
-    let bl = ws.beta[m - 1];
-    if out.vectors.nrows() != sym.n || out.vectors.ncols() != 0 {
-        out.vectors = faer::Mat::zeros(sym.n, 0);
-    }
-    out.values.clear();
-    out.residuals.clear();
     // ascending eigenvalues = descending theta
-    for r in 0..nev {
-        let i = ws.idx[r];
-        let th = ws.td[i];
-        out.values.push(1.0 / th);
-        out.residuals.push((bl * ws.zrow[i]).abs() / th);
-    }
+    write_values(ws, sym.n, m, 0.0, 0..nev, out);
     if out.values.iter().any(|v| !v.is_finite()) {
         return Err(ModalError::NonFinite("K, M or eigenpairs"));
     }
     Ok(true)
+}
+
+/// The values-only result: `lambda` of the Ritz values `ws.idx[r]` for `r` in `ranks` (in that
+/// order) from the tridiagonal of a converged `m`-step round, with the Lanczos estimates of
+/// their relative error as residuals (`|beta_m s_m,i| / theta` for `K^-1 M`, divided by
+/// `theta lambda` for the shifted operator); no vectors (`n x 0`).
+fn write_values(
+    ws: &Workspace,
+    n: usize,
+    m: usize,
+    sigma: f64,
+    ranks: impl Iterator<Item = usize>,
+    out: &mut FastEigen,
+) {
+    let bl = ws.beta[m - 1];
+    if out.vectors.nrows() != n || out.vectors.ncols() != 0 {
+        out.vectors = faer::Mat::zeros(n, 0);
+    }
+    out.values.clear();
+    out.residuals.clear();
+    for r in ranks {
+        let i = ws.idx[r];
+        let th = ws.td[i];
+        let lam = lambda_of(th, sigma);
+        let res = if sigma > 0.0 {
+            (bl * ws.zrow[i]).abs() / (th * th * lam)
+        } else {
+            (bl * ws.zrow[i]).abs() / th
+        };
+        out.values.push(lam);
+        out.residuals.push(res);
+    }
 }
 
 #[cfg(test)]
