@@ -128,7 +128,7 @@ impl Solver for NelderMeadSolver {
         let mut iterations = 0usize;
         let mut step = s.initial_step;
         let mut center = u0;
-        let mut status;
+        let status;
         let mut message = String::new();
         loop {
             let simplex: Vec<Vec<f64>> = std::iter::once(center.clone())
@@ -187,16 +187,13 @@ impl Solver for NelderMeadSolver {
             }
         }
         let g = shared.into_inner().unwrap();
-        if g.best.best.is_none() && status != Status::Interrupted {
-            status = Status::NoFeasiblePoint;
-        }
-        SolverOutcome {
+        SolverOutcome::finish(
             status,
-            best: g.best.best,
-            evaluations: g.ev.evaluations(),
+            g.best.best,
+            g.ev.evaluations(),
             iterations,
-            qp_failures: 0,
+            0,
             message,
-        }
+        )
     }
 }

@@ -141,21 +141,18 @@ impl Solver for Pso {
             )
         });
         let g = shared.into_inner().unwrap();
-        let (mut status, iterations, message) = match (res, g.stop) {
+        let (status, iterations, message) = match (res, g.stop) {
             (_, Some(st)) => (st, 0, String::new()),
             (Ok((it, msg)), None) => (Status::Stalled, it, format!("iteration cap: {msg}")),
             (Err(e), None) => (Status::Stalled, 0, format!("pso: {e}")),
         };
-        if g.best.best.is_none() && status != Status::Interrupted {
-            status = Status::NoFeasiblePoint;
-        }
-        SolverOutcome {
+        SolverOutcome::finish(
             status,
-            best: g.best.best,
-            evaluations: g.ev.evaluations(),
+            g.best.best,
+            g.ev.evaluations(),
             iterations,
-            qp_failures: 0,
+            0,
             message,
-        }
+        )
     }
 }

@@ -26,6 +26,33 @@ pub struct SolverOutcome {
     pub message: String,
 }
 
+impl SolverOutcome {
+    /// The outcome of a run that ended with `status`: a run that found no feasible point
+    /// (and was not interrupted) reports [`Status::NoFeasiblePoint`] whatever stopped it.
+    pub fn finish(
+        status: Status,
+        best: Option<Record>,
+        evaluations: usize,
+        iterations: usize,
+        qp_failures: usize,
+        message: String,
+    ) -> SolverOutcome {
+        let status = if best.is_none() && status != Status::Interrupted {
+            Status::NoFeasiblePoint
+        } else {
+            status
+        };
+        SolverOutcome {
+            status,
+            best,
+            evaluations,
+            iterations,
+            qp_failures,
+            message,
+        }
+    }
+}
+
 pub trait Solver {
     fn name(&self) -> &str;
     fn run(&self, ev: &mut Evaluator, seed: u64) -> SolverOutcome;

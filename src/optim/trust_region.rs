@@ -1072,9 +1072,6 @@ impl Solver for TrustRegion {
                 }
             }
         }
-        if ctx.best.best.is_none() && status != Status::Interrupted {
-            status = Status::NoFeasiblePoint;
-        }
         let mut message = format!(
             "{} run(s); {} iterations; {} QP failures",
             starts.len(),
@@ -1084,14 +1081,14 @@ impl Solver for TrustRegion {
         if let Some(note) = ctx.notes.last() {
             message.push_str(&format!("; last note: {note}"));
         }
-        SolverOutcome {
+        SolverOutcome::finish(
             status,
-            best: ctx.best.best.clone(),
-            evaluations: ctx.ev.evaluations(),
-            iterations: ctx.iterations,
-            qp_failures: ctx.qp_failures,
+            ctx.best.best.clone(),
+            ctx.ev.evaluations(),
+            ctx.iterations,
+            ctx.qp_failures,
             message,
-        }
+        )
     }
 }
 
