@@ -129,7 +129,7 @@ fn log_fmt(v: &f64) -> String {
 
 /// Picks the legend corner that covers the fewest data points (segments are
 /// sampled too, so a long line through a corner counts).
-fn legend_corner(
+pub(super) fn legend_corner(
     p: &LinePlot,
     xb: Option<(f64, f64)>,
     yb: Option<(f64, f64)>,
@@ -153,16 +153,28 @@ fn legend_corner(
     for s in &p.series {
         for (i, a) in s.points.iter().enumerate() {
             let b = s.points.get(i + 1).unwrap_or(a);
-            for k in 0..4 {
-                let f = k as f64 / 4.0;
+            let usable = |x: f64, y: f64| {
+                x.is_finite() && y.is_finite() && (!p.log_x || x > 0.0) && (!p.log_y || y > 0.0)
+            };
+            // Sample every segment at least every 2 % of the plot, so that a long flat line
+            // (the study design's constant F across a whole run) counts in every corner it
+            // crosses, not only near its ends.
+            let steps = if usable(a.0, a.1) && usable(b.0, b.1) {
+                let dx = t(b.0, x0, x1, p.log_x) - t(a.0, x0, x1, p.log_x);
+                let dy = t(b.1, y0, y1, p.log_y) - t(a.1, y0, y1, p.log_y);
+                ((dx.abs() + dy.abs()) / 0.02).ceil().clamp(4.0, 100.0) as usize
+            } else {
+                4
+            };
+            for k in 0..steps {
+                let f = k as f64 / steps as f64;
                 let x = a.0 + (b.0 - a.0) * f;
                 let y = if s.kind == SeriesKind::Step {
                     a.1
                 } else {
                     a.1 + (b.1 - a.1) * f
                 };
-                if x.is_finite() && y.is_finite() && (!p.log_x || x > 0.0) && (!p.log_y || y > 0.0)
-                {
+                if usable(x, y) {
                     samples.push((t(x, x0, x1, p.log_x), t(y, y0, y1, p.log_y)));
                 }
             }

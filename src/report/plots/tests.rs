@@ -475,3 +475,75 @@ fn write_degenerate_examples() {
     )
     .unwrap();
 }
+
+/// A run's convergence with the study design as a flat two-point line along the bottom: the
+/// legend must go in neither lower corner, where that line runs (it went lower right when
+/// each segment was sampled at four points only: checked against that version).
+#[test]
+fn legend_avoids_a_long_flat_two_point_line() {
+    // reports/optimise/convergence.png of 2026-12-13 (studies/optimise.toml, 385 evaluations)
+    let rise = vec![
+        (1.0, 81.0),
+        (4.0, 85.4),
+        (36.0, 111.8),
+        (41.0, 121.3),
+        (44.0, 122.5),
+        (48.0, 136.2),
+        (53.0, 138.4),
+        (55.0, 143.0),
+        (64.0, 143.9),
+        (66.0, 149.4),
+        (82.0, 151.8),
+        (84.0, 152.9),
+        (87.0, 153.0),
+        (90.0, 153.7),
+        (102.0, 155.6),
+        (105.0, 157.5),
+        (106.0, 161.1),
+        (117.0, 165.2),
+        (131.0, 167.9),
+        (136.0, 168.7),
+        (142.0, 168.9),
+        (145.0, 169.7),
+        (148.0, 176.1),
+        (173.0, 178.8),
+        (176.0, 180.4),
+        (177.0, 180.7),
+        (183.0, 181.3),
+        (191.0, 185.4),
+        (194.0, 187.0),
+        (236.0, 187.6),
+        (237.0, 187.7),
+        (259.0, 188.4),
+        (291.0, 188.5),
+        (292.0, 188.5),
+        (293.0, 188.5),
+        (330.0, 188.6),
+        (348.0, 188.6),
+        (385.0, 188.6),
+    ];
+    let p = LinePlot {
+        title: "convergence".into(),
+        x_label: "model evaluations".into(),
+        y_label: "best feasible F [Hz]".into(),
+        series: vec![
+            series("trust_region", SeriesKind::Step, rise),
+            series(
+                "study design",
+                SeriesKind::Line,
+                vec![(1.0, 81.0), (385.0, 81.0)],
+            ),
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    // the data bounds, as `LinePlot::paint` passes them
+    let corner = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)));
+    assert!(
+        !matches!(
+            corner,
+            SeriesLabelPosition::LowerRight | SeriesLabelPosition::LowerLeft
+        ),
+        "legend over the flat line"
+    );
+}
