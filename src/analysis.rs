@@ -188,32 +188,38 @@ impl FastModel {
     ) -> Result<FastModel, AnalysisError> {
         let mech = build(design, Pose::HOME, mesh)?;
         let plan = AssemblyPlan::new(&mech.frame)?;
-        let (mut k, mut m) = plan.pattern();
+        let (k, m) = plan.pattern();
         let symbolic = shared_symbolic(&k, &m)?;
-        let mut opts = opts;
-        if opts.check_mass {
-            // M is checked once per design (at the home pose) instead of at every pose: the
-            // per-pose Lanczos still rejects an indefinite M through negative M-norms, but
-            // without the pivot.
-            plan.assemble_into(&mech.frame, &mut PlanWorkspace::default(), &mut k, &mut m)?;
-            symbolic.check_positive_definite(&m)?;
-            opts.check_mass = false;
-        }
+        let check_mass = opts.check_mass;
         let mut model = FastModel {
             design: design.clone(),
             mesh,
             plan,
             symbolic,
-            opts,
+            // M is checked once per design (at the home pose, below) instead of at every
+            // pose: the per-pose Lanczos still rejects an indefinite M through negative
+            // M-norms, but without the pivot.
+            opts: FastOptions {
+                check_mass: false,
+                ..opts
+            },
             home: Vec::new(),
         };
-        // One home-pose solve per design (about 2 % of a 49-pose design), deterministic, so
-        // every thread's poses use the same shifts.
+        // One home-pose solve per design, deterministic, so every thread's poses use the
+        // same shifts; M is checked on the same assembly.
         let nh = SHIFT_HINTS.min(model.n().saturating_sub(1));
-        if nh >= 2 {
-            let home = model.session().frequency_values(Pose::HOME, nh);
-            model.home = home.unwrap_or_default();
+        let mut s = model.session();
+        s.assemble_prepared(&mech.frame, nh.max(1))?;
+        if check_mass {
+            s.solver.check_mass_prepared()?;
         }
+        let home = if nh >= 2 {
+            s.solve_values(nh).ok().map(|_| s.out.values.clone())
+        } else {
+            None
+        };
+        drop(s);
+        model.home = home.unwrap_or_default();
         Ok(model)
     }
 

@@ -127,15 +127,20 @@ pub fn local_frame(
     ))
 }
 
-/// `T' a T` with `T = diag(Re, Re, Re, Re)` (Eq. 19), done block by block.
+/// `T' a T` with `T = diag(Re, Re, Re, Re)` (Eq. 19), done block by block, for a symmetric `a`.
 pub fn to_global(a: &Mat12, re: &Matrix3<f64>) -> Mat12 {
     let mut out = Mat12::zeros();
     let ret = re.transpose();
+    // `a` is symmetric: the blocks above the diagonal, mirrored
     for bi in 0..4 {
-        for bj in 0..4 {
+        for bj in bi..4 {
             let blk: Matrix3<f64> = a.fixed_view::<3, 3>(3 * bi, 3 * bj).into_owned();
             let g = ret * blk * re;
             out.fixed_view_mut::<3, 3>(3 * bi, 3 * bj).copy_from(&g);
+            if bj > bi {
+                out.fixed_view_mut::<3, 3>(3 * bj, 3 * bi)
+                    .copy_from(&g.transpose());
+            }
         }
     }
     out

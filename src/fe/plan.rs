@@ -54,6 +54,11 @@ struct ElementPlan {
     te: Vec<(u8, u16, u32)>,
     /// Upper-triangle positions `(p <= q)` into the CSR values, row-major over p.
     map: Vec<u32>,
+    /// When `T_e` selects (each reduced column from exactly one local row, each local row
+    /// feeding at most one column: the element's nodes are free or simply renumbered),
+    /// `(local row, index into T values)` of each column: the congruence is then a scaled,
+    /// permuted copy of the upper triangle instead of two products.
+    sel: Option<Vec<(u8, u32)>>,
 }
 
 /// Per-design (per-topology) assembly plan; see the module documentation.
@@ -279,11 +284,22 @@ fn element_plan(
             pattern.push((cols[p], cols[q], 0.0));
         }
     }
+    let mut sel = vec![None; cols.len()];
+    let mut rows_seen = vec![false; rows.len()];
+    let mut selects = te.len() == cols.len();
+    for &(i, j, t) in &te {
+        let (i, j) = (i as usize, j as usize);
+        selects &= sel[j].is_none() && !rows_seen[i];
+        sel[j] = Some((i as u8, t));
+        rows_seen[i] = true;
+    }
+    let sel = selects.then(|| sel.into_iter().map(|e| e.expect("every column")).collect());
     (
         ElementPlan {
             nc: cols.len(),
             te,
             map: Vec::new(),
+            sel,
         },
         cols,
     )
@@ -703,6 +719,19 @@ fn congruence(
 ) {
     let nc = p.nc;
     let _ = te;
+    if let Some(sel) = &p.sel {
+        // out_pq = t_p t_q A[i_p, i_q]
+        let out = &mut out[..nc * nc];
+        for (pp, &(ip, tp)) in sel.iter().enumerate() {
+            let vp = t[tp as usize];
+            let col = &a[ip as usize * na..(ip as usize + 1) * na];
+            let row = &mut out[pp * nc..(pp + 1) * nc];
+            for (o, &(iq, tq)) in row[pp..].iter_mut().zip(&sel[pp..]) {
+                *o = vp * t[tq as usize] * col[iq as usize];
+            }
+        }
+        return;
+    }
     // AT = A T_e (row-major na x nc), through T_e's non-zero entries.
     let at = &mut at[..na * nc];
     at.iter_mut().for_each(|v| *v = 0.0);

@@ -597,6 +597,21 @@ impl FastSolver {
         (&mut self.ws.kenv, &mut self.ws.menv)
     }
 
+    /// Cholesky of the M written through [`FastSolver::prepared_buffers`] (into the factor
+    /// buffer, M itself is kept): `Err(NotPositiveDefinite)` with the original pivot as in
+    /// [`Symbolic::check_positive_definite`].
+    pub fn check_mass_prepared(&mut self) -> Result<(), ModalError> {
+        let ws = &mut self.ws;
+        ws.lenv.copy_from_slice(&ws.menv);
+        self.sym
+            .env
+            .cholesky(&mut ws.lenv, &mut ws.dinv, PIVOT_RTOL)
+            .map_err(|i| ModalError::NotPositiveDefinite {
+                matrix: "M",
+                pivot: self.sym.perm[i],
+            })
+    }
+
     fn prepared_finite(&self) -> bool {
         self.ws
             .kenv

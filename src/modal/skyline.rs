@@ -193,19 +193,11 @@ impl Envelope {
 
     /// Solve `L L^T x = b` in place (`l` from [`Envelope::cholesky`]).
     pub fn chol_solve(&self, l: &[f64], dinv: &[f64], x: &mut [f64]) {
-        let (first, ptr) = (&self.first, &self.ptr);
-        for i in 0..self.n {
-            let fi = first[i];
-            let row = &l[ptr[i]..ptr[i + 1] - 1];
-            let s = x[i] - dot(row, &x[fi..i]);
-            x[i] = s * dinv[i];
+        for (r0, r) in self.group_iter() {
+            by_rows!(r, forward_group(self, r0, l, Some(dinv), x));
         }
-        for i in (0..self.n).rev() {
-            let fi = first[i];
-            let row = &l[ptr[i]..ptr[i + 1] - 1];
-            let xi = x[i] * dinv[i];
-            x[i] = xi;
-            axpy(-xi, row, &mut x[fi..i]);
+        for (r0, r) in self.group_iter().rev() {
+            by_rows!(r, backward_group(self, r0, l, Some(dinv), x));
         }
     }
 
@@ -213,13 +205,13 @@ impl Envelope {
     /// pivots' inverses; negated `dinv` gives `-(L D L^T)^-1 b`).
     pub fn ldlt_solve(&self, l: &[f64], dinv: &[f64], x: &mut [f64]) {
         for (r0, r) in self.group_iter() {
-            by_rows!(r, forward_group(self, r0, l, x));
+            by_rows!(r, forward_group(self, r0, l, None, x));
         }
         for (xi, d) in x.iter_mut().zip(dinv) {
             *xi *= d;
         }
         for (r0, r) in self.group_iter().rev() {
-            by_rows!(r, backward_group(self, r0, l, x));
+            by_rows!(r, backward_group(self, r0, l, None, x));
         }
     }
 
@@ -292,9 +284,16 @@ fn ldlt_group<const R: usize>(
     Ok(())
 }
 
-/// Forward substitution `L z = b` over rows `r0..r0 + R` (unit `L`, diagonal not read).
+/// Forward substitution `L z = b` over rows `r0..r0 + R`: unit `L` (diagonal not read) when
+/// `dinv` is `None`, else the Cholesky factor with `dinv` its diagonal's inverses.
 #[inline(always)]
-fn forward_group<const R: usize>(env: &Envelope, r0: usize, l: &[f64], x: &mut [f64]) {
+fn forward_group<const R: usize>(
+    env: &Envelope,
+    r0: usize,
+    l: &[f64],
+    dinv: Option<&[f64]>,
+    x: &mut [f64],
+) {
     let (off, f) = group_rows::<R>(env, r0);
     let g = &l[env.ptr[r0]..env.ptr[r0 + R]];
     let w = r0 - f;
@@ -305,17 +304,30 @@ fn forward_group<const R: usize>(env: &Envelope, r0: usize, l: &[f64], x: &mut [
         for (t, &a) in row.iter().enumerate() {
             v -= a * x[r0 + t];
         }
-        x[r0 + k] = v;
+        x[r0 + k] = match dinv {
+            Some(d) => v * d[r0 + k],
+            None => v,
+        };
     }
 }
 
-/// Back substitution `L^T x = z` over rows `r0..r0 + R` (rows below done).
+/// Back substitution `L^T x = z` over rows `r0..r0 + R` (rows below done); `dinv` as in
+/// [`forward_group`].
 #[inline(always)]
-fn backward_group<const R: usize>(env: &Envelope, r0: usize, l: &[f64], x: &mut [f64]) {
+fn backward_group<const R: usize>(
+    env: &Envelope,
+    r0: usize,
+    l: &[f64],
+    dinv: Option<&[f64]>,
+    x: &mut [f64],
+) {
     let (off, f) = group_rows::<R>(env, r0);
     let g = &l[env.ptr[r0]..env.ptr[r0 + R]];
     let w = r0 - f;
     for k in (0..R).rev() {
+        if let Some(d) = dinv {
+            x[r0 + k] *= d[r0 + k];
+        }
         let xk = x[r0 + k];
         let row = &g[off[k] + w..off[k] + w + k];
         for (t, &a) in row.iter().enumerate() {
@@ -506,9 +518,10 @@ mod tests {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
         /// Grouped kernels: groups partition the rows into runs of equal `first` of at most
         /// GROUP rows; `symv` equals the dense product, the LDLt equals the row-wise one and
-        /// its inertia the dense count of eigenvalues below the shift, and `ldlt_solve`
-        /// inverts it (tolerances: 1e-12 relative for products and factors, 1e-8 for the
-        /// solve of a possibly ill-conditioned indefinite matrix, scaled by its residual).
+        /// its inertia the dense count of eigenvalues below the shift, `ldlt_solve` inverts
+        /// it and `chol_solve` the Cholesky factor where there is one (tolerances: 1e-12
+        /// relative for products and factors, 1e-9 for the Cholesky solve, 1e-8 for the solve
+        /// of a possibly ill-conditioned indefinite matrix, scaled by its growth).
         #[test]
         fn grouped_kernels_match_dense_and_rowwise(n in 1usize..60, seed in 0u64..u64::MAX) {
             let (env, mut a, shift) = blocky_env(n, seed);
@@ -525,6 +538,15 @@ mod tests {
                 let r: f64 = (0..n).map(|j| d[(i, j)] * x[j]).sum();
                 let scale: f64 = (0..n).map(|j| (d[(i, j)] * x[j]).abs()).sum();
                 proptest::prop_assert!((y[i] - r).abs() <= 1e-12 * scale.max(1e-300));
+            }
+            // Cholesky solve, where the unshifted matrix is positive definite
+            let mut c = a.clone();
+            let mut cinv = vec![0.0; n];
+            if env.cholesky(&mut c, &mut cinv, 1e-10).is_ok() {
+                let mut b = y.clone();
+                env.chol_solve(&c, &cinv, &mut b);
+                let err = b.iter().zip(&x).fold(0.0f64, |m, (u, v)| m.max((u - v).abs()));
+                proptest::prop_assert!(err <= 1e-9, "Cholesky solve error {err}");
             }
             for i in 0..n {
                 a[env.diag_pos(i)] -= shift;

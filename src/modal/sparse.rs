@@ -33,39 +33,52 @@ impl SymSparse {
         triplets: &[(usize, usize, f64)],
         mode: TripletMode,
     ) -> Result<Self, ModalError> {
-        let mut t: Vec<(usize, usize, f64)> = Vec::with_capacity(triplets.len() + n);
-        for &(i, j, v) in triplets {
+        // Bucket by row (counting sort, stable), then sort each short row by column: the
+        // duplicates of an entry are summed in input order. (A global sort of all triplets
+        // was half the per-design setup.)
+        let mut start = vec![0usize; n + 1];
+        for &(i, j, _) in triplets {
             if i >= n || j >= n {
                 return Err(ModalError::InvalidInput("triplet index out of range"));
             }
+            start[i.min(j) + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i] + 1; // + the diagonal
+        }
+        let mut fill = start.clone();
+        let mut t = vec![(0usize, 0.0f64); start[n]];
+        for i in 0..n {
+            t[fill[i]] = (i, 0.0);
+            fill[i] += 1;
+        }
+        for &(i, j, v) in triplets {
             let (a, b) = if i <= j { (i, j) } else { (j, i) };
             let w = if mode == TripletMode::BothTriangles && a != b {
                 0.5 * v
             } else {
                 v
             };
-            t.push((a, b, w));
+            t[fill[a]] = (b, w);
+            fill[a] += 1;
         }
-        for i in 0..n {
-            t.push((i, i, 0.0));
-        }
-        t.sort_unstable_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
         let mut row_ptr = vec![0usize; n + 1];
         let mut col_idx = Vec::with_capacity(t.len());
         let mut values: Vec<f64> = Vec::with_capacity(t.len());
-        let mut last: Option<(usize, usize)> = None;
-        for (a, b, v) in t {
-            if last == Some((a, b)) {
-                *values.last_mut().unwrap() += v;
-            } else {
-                col_idx.push(b);
-                values.push(v);
-                row_ptr[a + 1] += 1;
-                last = Some((a, b));
+        for a in 0..n {
+            let row = &mut t[start[a]..start[a + 1]];
+            row.sort_by_key(|e| e.0);
+            let mut last = None;
+            for &(b, v) in row.iter() {
+                if last == Some(b) {
+                    *values.last_mut().unwrap() += v;
+                } else {
+                    col_idx.push(b);
+                    values.push(v);
+                    last = Some(b);
+                }
             }
-        }
-        for i in 0..n {
-            row_ptr[i + 1] += row_ptr[i];
+            row_ptr[a + 1] = col_idx.len();
         }
         Ok(SymSparse {
             n,
