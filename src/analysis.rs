@@ -214,6 +214,8 @@ impl FastModel {
             s.solver.check_mass_prepared()?;
         }
         let home = if nh >= 2 {
+            // Hints only (each pose's inertia certifies its own count), so no Sturm check.
+            s.solver.options_mut().sturm_check = false;
             s.solve_values(nh).ok().map(|_| s.out.values.clone())
         } else {
             None
@@ -228,15 +230,16 @@ impl FastModel {
         self.plan.n()
     }
 
-    /// Buffers for solving poses one after another (one per thread).
+    /// Buffers for solving poses one after another (one per thread). The buffers of the
+    /// thread's last session are reused: allocating and zeroing them cost about half a
+    /// pose, once per session, and a design in two threads has several sessions.
     pub fn session(&self) -> PoseSession<'_> {
-        let (k, m) = self.plan.pattern();
+        let (ws, sws) = SPARE.with(|s| s.borrow_mut().take()).unwrap_or_default();
         PoseSession {
             model: self,
-            k,
-            m,
-            ws: PlanWorkspace::default(),
-            solver: FastSolver::from_shared(self.symbolic.clone(), self.opts.clone()),
+            csr: None,
+            ws,
+            solver: FastSolver::from_shared_with(self.symbolic.clone(), self.opts.clone(), sws),
             out: FastEigen::empty(),
             prev: FastEigen::empty(),
             have_prev: false,
@@ -244,12 +247,29 @@ impl FastModel {
     }
 }
 
+thread_local! {
+    /// Buffers of this thread's last dropped [`PoseSession`].
+    static SPARE: std::cell::RefCell<Option<(PlanWorkspace, crate::modal::Workspace)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+impl Drop for PoseSession<'_> {
+    fn drop(&mut self) {
+        // an empty solver in its place allocates nothing
+        let empty = FastSolver::from_shared(self.model.symbolic.clone(), FastOptions::default());
+        let solver = std::mem::replace(&mut self.solver, empty);
+        let spare = (std::mem::take(&mut self.ws), solver.into_workspace());
+        // during thread teardown the slot may be gone: then the buffers are just freed
+        let _ = SPARE.try_with(|s| *s.borrow_mut() = Some(spare));
+    }
+}
+
 /// Reusable per-thread state of the fast path: K and M values on the fixed pattern, the
 /// assembly and solver workspaces, the last solution (for warm starts).
 pub struct PoseSession<'a> {
     model: &'a FastModel,
-    k: SymSparse,
-    m: SymSparse,
+    /// K and M on the CSR pattern, for the vector path (made on first use).
+    csr: Option<(SymSparse, SymSparse)>,
     ws: PlanWorkspace,
     solver: FastSolver,
     out: FastEigen,
@@ -290,9 +310,8 @@ impl PoseSession<'_> {
         nev: usize,
         warm: bool,
     ) -> Result<&FastEigen, AnalysisError> {
-        self.model
-            .plan
-            .assemble_into(frame, &mut self.ws, &mut self.k, &mut self.m)?;
+        let (k, m) = self.csr.get_or_insert_with(|| self.model.plan.pattern());
+        self.model.plan.assemble_into(frame, &mut self.ws, k, m)?;
         std::mem::swap(&mut self.prev, &mut self.out);
         let w = if warm && self.have_prev {
             Some(&self.prev)
@@ -300,8 +319,7 @@ impl PoseSession<'_> {
             None
         };
         self.have_prev = false;
-        self.solver
-            .solve_into(&self.k, &self.m, nev, w, &mut self.out)?;
+        self.solver.solve_into(k, m, nev, w, &mut self.out)?;
         self.have_prev = true;
         Ok(&self.out)
     }
@@ -455,7 +473,6 @@ pub fn model_frequencies(
     parallel: bool,
     chain: usize,
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
-    use rayon::prelude::*;
     let chain = chain.max(1);
     let run = |s: &mut PoseSession, c: &[Pose]| -> Result<Vec<Vec<f64>>, AnalysisError> {
         s.reset();
@@ -463,14 +480,13 @@ pub fn model_frequencies(
             .map(|&p| s.frequencies(p, nev, chain > 1))
             .collect()
     };
-    let chunks: Vec<Vec<Vec<f64>>> = if parallel {
-        poses
-            .par_chunks(chain)
-            // Fewer, longer tasks: one session (workspace) serves many poses. Each chunk is
-            // reset, so the result does not depend on how the tasks are split.
-            .with_min_len((poses.len() / (2 * rayon::current_num_threads().max(1))).max(1))
-            .map_init(|| model.session(), |s, c| run(s, c))
-            .collect::<Result<_, _>>()?
+    let threads = rayon::current_num_threads();
+    let chunks: Vec<Vec<Vec<f64>>> = if parallel && threads > 1 && poses.len() > chain {
+        let work: Vec<&[Pose]> = poses.chunks(chain).collect();
+        let slots = shared_loop(threads, work.len(), |s: &mut Option<PoseSession>, i| {
+            run(s.get_or_insert_with(|| model.session()), work[i])
+        });
+        slots.into_iter().collect::<Result<_, _>>()?
     } else {
         let mut s = model.session();
         poses
@@ -479,6 +495,64 @@ pub fn model_frequencies(
             .collect::<Result<_, _>>()?
     };
     Ok(chunks.into_iter().flatten().collect())
+}
+
+/// `f(state, i)` for `i in 0..n` on the calling thread and `threads - 1` helpers of the
+/// current rayon pool, each taking the next index from a shared counter (the cost per pose
+/// varies, so fixed halves leave one thread idle), with one `state` per thread. Results in
+/// index order. The caller spins for the last helpers' items instead of sleeping in a join:
+/// on this kind of VM a sleeping thread takes ~40 us to wake, most of the imbalance of a
+/// 49-pose design. Each item's result depends on its index alone, so the output does not
+/// depend on the thread count or on who computed what.
+fn shared_loop<S, T, F>(threads: usize, n: usize, f: F) -> Vec<T>
+where
+    S: Default,
+    T: Send + Sync,
+    F: Fn(&mut S, usize) -> T + Sync,
+{
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::OnceLock;
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let slots: Vec<OnceLock<T>> = (0..n).map(|_| OnceLock::new()).collect();
+    /// Counts an item as done even if it panics, so the caller's spin ends (the scope then
+    /// re-raises the panic).
+    struct Done<'a>(&'a AtomicUsize);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.fetch_add(1, Ordering::Release);
+        }
+    }
+    let work = || {
+        let mut state = S::default();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n {
+                break;
+            }
+            let _d = Done(&done);
+            let _ = slots[i].set(f(&mut state, i));
+        }
+    };
+    rayon::scope(|sc| {
+        for _ in 1..threads.min(n) {
+            sc.spawn(|_| work());
+        }
+        work();
+        // every item is taken: wait for the ones still running elsewhere
+        let mut spins = 0u32;
+        while done.load(Ordering::Acquire) < n {
+            std::hint::spin_loop();
+            spins += 1;
+            if spins % 4096 == 0 {
+                std::thread::yield_now();
+            }
+        }
+    });
+    slots
+        .into_iter()
+        .map(|s| s.into_inner().expect("every item ran"))
+        .collect()
 }
 
 /// Frequencies at every pose by the dense oracle (sequential), for tests and benchmarks.
@@ -500,6 +574,74 @@ pub fn workspace_frequencies_dense(
 mod workspace_tests {
     use super::*;
     use crate::kinematics::Workspace;
+
+    /// Parallel equals sequential bit for bit in pools of 2 and 3 threads (whatever the
+    /// machine's core count), nev 1 and 4.
+    #[test]
+    fn parallel_poses_equal_sequential_bits() {
+        let poses: Vec<Pose> = Workspace::default_cone()
+            .samples()
+            .unwrap()
+            .iter()
+            .map(|s| s.pose)
+            .collect();
+        let d = Design::default();
+        for nev in [1, 4] {
+            let seq = workspace_frequencies(&d, &poses, 1, nev, false).unwrap();
+            for threads in [2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let par = pool
+                    .install(|| workspace_frequencies(&d, &poses, 1, nev, true))
+                    .unwrap();
+                let bits = |f: &Vec<Vec<f64>>| -> Vec<u64> {
+                    f.iter().flatten().map(|v| v.to_bits()).collect()
+                };
+                assert_eq!(bits(&par), bits(&seq), "{threads} threads, nev {nev}");
+            }
+        }
+    }
+
+    /// The shared-counter loop: every index exactly once, results in index order, per-thread
+    /// state, for pools of 1 to 3 threads and any item count; a panicking item is re-raised
+    /// instead of leaving the caller spinning.
+    #[test]
+    fn shared_loop_runs_every_item_once_in_order() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        for threads in 1..=3 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for n in [0usize, 1, 2, 7, 50] {
+                let runs: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
+                let out = pool.install(|| {
+                    shared_loop(threads, n, |seen: &mut usize, i| {
+                        *seen += 1;
+                        runs[i].fetch_add(1, Ordering::Relaxed);
+                        (i, *seen)
+                    })
+                });
+                assert_eq!(out.len(), n);
+                for (k, (i, seen)) in out.iter().enumerate() {
+                    assert_eq!(*i, k);
+                    assert!(*seen >= 1);
+                }
+                assert!(runs.iter().all(|r| r.load(Ordering::Relaxed) == 1));
+            }
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                pool.install(|| {
+                    shared_loop(threads, 20, |_: &mut (), i| {
+                        assert!(i != 3, "item 3 fails");
+                        i
+                    })
+                })
+            }));
+            assert!(r.is_err(), "{threads} threads");
+        }
+    }
 
     /// Issue 3: F = min over the 49 default poses of f1 = 80.976 Hz at w_y = +-0.5, w_x = 0.
     /// Also: parallel equals sequential bit for bit; the f1 map is symmetric about w_y = 0 and

@@ -11,6 +11,7 @@
 //! same topology (any pose, any section sizes) without allocating.
 
 use nalgebra::{Matrix3, Vector3};
+use std::sync::{Arc, Mutex};
 
 use super::beam::{local_frame, local_mass, local_stiffness, to_global, Mat12};
 use super::frame::{Entity, Frame, Joint};
@@ -61,9 +62,18 @@ struct ElementPlan {
     sel: Option<Vec<(u8, u32)>>,
 }
 
-/// Per-design (per-topology) assembly plan; see the module documentation.
+/// Per-design assembly plan; see the module documentation: the structure (shared by every
+/// frame of the topology) and the design's local element matrices.
 #[derive(Clone, Debug)]
 pub struct AssemblyPlan {
+    st: Arc<Structure>,
+    /// Pose-independent local element matrices (lengths do not change with the pose).
+    locals: Vec<Option<Local>>,
+}
+
+/// The part of the plan that depends on the topology alone ([`Topology`]).
+#[derive(Debug)]
+struct Structure {
     nodes: usize,
     bodies: usize,
     beams: usize,
@@ -82,8 +92,67 @@ pub struct AssemblyPlan {
     k0: SymSparse,
     m0: SymSparse,
     max_nc: usize,
-    /// Pose-independent local element matrices (lengths do not change with the pose).
-    locals: Vec<Option<Local>>,
+}
+
+/// Everything [`Structure`] is built from: entity counts, beam ends, and each joint's kind,
+/// entities and fixed DOFs (not its axis or any position). Two frames with equal topologies
+/// share one structure.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Topology(Vec<usize>);
+
+impl Topology {
+    fn of(frame: &Frame) -> Topology {
+        let mut v = vec![
+            frame.nodes.len(),
+            frame.bodies.len(),
+            frame.beams.len(),
+            frame.joints.len(),
+        ];
+        for b in &frame.beams {
+            v.extend([b.n1, b.n2]);
+        }
+        for j in &frame.joints {
+            match *j {
+                Joint::Clamp { node } => v.extend([0, node]),
+                Joint::Bearing { node, .. } => v.extend([1, node]),
+                Joint::RevoluteNodes { master, slave, .. } => v.extend([2, master, slave]),
+                Joint::Spherical { body, node } => v.extend([3, body, node]),
+                Joint::RevoluteBodies { master, slave, .. } => v.extend([4, master, slave]),
+                Joint::Weld { body, node } => v.extend([5, body, node]),
+                Joint::Restrain { node, dofs } => v.extend([
+                    6,
+                    node,
+                    dofs.iter().enumerate().map(|(k, &d)| (d as usize) << k).sum(),
+                ]),
+            }
+        }
+        Topology(v)
+    }
+}
+
+/// Structures by topology: every design of a mechanism at one mesh has the same one, so an
+/// optimisation resolves it once (it was most of the per-design setup). A function of the
+/// topology alone, so a cached one gives the same bits.
+fn shared_structure(frame: &Frame) -> Result<Arc<Structure>, FeError> {
+    static CACHE: Mutex<Vec<(Topology, Arc<Structure>)>> = Mutex::new(Vec::new());
+    /// Topologies kept (one per mesh in practice).
+    const KEEP: usize = 8;
+    let key = Topology::of(frame);
+    if let Some((_, s)) = CACHE
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .iter()
+        .find(|(k, _)| *k == key)
+    {
+        return Ok(s.clone());
+    }
+    let s = Arc::new(Structure::new(frame)?);
+    let mut c = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if c.len() >= KEEP {
+        c.remove(0);
+    }
+    c.push((key, s.clone()));
+    Ok(s)
 }
 
 /// Reusable buffers of [`AssemblyPlan::assemble_into`].
@@ -305,9 +374,9 @@ fn element_plan(
     )
 }
 
-impl AssemblyPlan {
+impl Structure {
     /// Resolve the structure of a frame (any pose of the topology).
-    pub fn new(frame: &Frame) -> Result<AssemblyPlan, FeError> {
+    fn new(frame: &Frame) -> Result<Structure, FeError> {
         let ne = frame.entities();
         let def = super::constraints::slave_definitions(frame)?;
         let mut coef_kind = Vec::with_capacity(frame.joints.len());
@@ -420,25 +489,7 @@ impl AssemblyPlan {
             .map(|p| p.nc)
             .max()
             .unwrap_or(0);
-        let locals = frame
-            .beams
-            .iter()
-            .map(|bm| {
-                let (_, l) = local_frame(&frame.nodes[bm.n1], &frame.nodes[bm.n2], &bm.width_dir)?;
-                if !(bm.section.w > 0.0 && bm.section.h > 0.0) {
-                    return None;
-                }
-                let s = bm.section.props();
-                Some((
-                    l,
-                    local_key(bm),
-                    local_stiffness(&bm.material, &s, l),
-                    local_mass(&bm.material, &s, l),
-                ))
-            })
-            .collect();
-        Ok(AssemblyPlan {
-            locals,
+        Ok(Structure {
             nodes: frame.nodes.len(),
             bodies: frame.bodies.len(),
             beams: frame.beams.len(),
@@ -458,15 +509,41 @@ impl AssemblyPlan {
             max_nc,
         })
     }
+}
+
+impl AssemblyPlan {
+    /// The plan of a frame (any pose of the topology): the structure, shared with every frame
+    /// of the same [`Topology`], and this frame's local element matrices.
+    pub fn new(frame: &Frame) -> Result<AssemblyPlan, FeError> {
+        let st = shared_structure(frame)?;
+        let locals = frame
+            .beams
+            .iter()
+            .map(|bm| {
+                let (_, l) = local_frame(&frame.nodes[bm.n1], &frame.nodes[bm.n2], &bm.width_dir)?;
+                if !(bm.section.w > 0.0 && bm.section.h > 0.0) {
+                    return None;
+                }
+                let s = bm.section.props();
+                Some((
+                    l,
+                    local_key(bm),
+                    local_stiffness(&bm.material, &s, l),
+                    local_mass(&bm.material, &s, l),
+                ))
+            })
+            .collect();
+        Ok(AssemblyPlan { st, locals })
+    }
 
     /// Number of reduced coordinates.
     pub fn n(&self) -> usize {
-        self.n
+        self.st.n
     }
 
     /// Zero-valued K and M with the plan's pattern (upper-triangle CSR).
     pub fn pattern(&self) -> (SymSparse, SymSparse) {
-        (self.k0.clone(), self.m0.clone())
+        (self.st.k0.clone(), self.st.m0.clone())
     }
 
     /// Fill the values of `k` and `m` (from [`AssemblyPlan::pattern`]) for `frame`, which must
@@ -479,12 +556,12 @@ impl AssemblyPlan {
         k: &mut SymSparse,
         m: &mut SymSparse,
     ) -> Result<(), FeError> {
-        if frame.nodes.len() != self.nodes
-            || frame.bodies.len() != self.bodies
-            || frame.beams.len() != self.beams
-            || frame.joints.len() != self.joints
-            || !k.same_pattern(&self.k0)
-            || !m.same_pattern(&self.m0)
+        if frame.nodes.len() != self.st.nodes
+            || frame.bodies.len() != self.st.bodies
+            || frame.beams.len() != self.st.beams
+            || frame.joints.len() != self.st.joints
+            || !k.same_pattern(&self.st.k0)
+            || !m.same_pattern(&self.st.m0)
         {
             return Err(FeError::BadJoint(
                 "frame or matrices do not match the assembly plan".into(),
@@ -509,12 +586,12 @@ impl AssemblyPlan {
         let ok = |pos: &[usize], out: &[f64], pat: &SymSparse| {
             pos.len() == pat.nnz() && pos.iter().all(|&p| p < out.len())
         };
-        if frame.nodes.len() != self.nodes
-            || frame.bodies.len() != self.bodies
-            || frame.beams.len() != self.beams
-            || frame.joints.len() != self.joints
-            || !ok(kpos, kout, &self.k0)
-            || !ok(mpos, mout, &self.m0)
+        if frame.nodes.len() != self.st.nodes
+            || frame.bodies.len() != self.st.bodies
+            || frame.beams.len() != self.st.beams
+            || frame.joints.len() != self.st.joints
+            || !ok(kpos, kout, &self.st.k0)
+            || !ok(mpos, mout, &self.st.m0)
         {
             return Err(FeError::BadJoint(
                 "frame or target storage do not match the assembly plan".into(),
@@ -531,27 +608,27 @@ impl AssemblyPlan {
         mv: &mut [f64],
         remap: Option<(&[usize], &[usize])>,
     ) -> Result<(), FeError> {
-        if ws.t.len() != self.t_len {
-            ws.t = vec![0.0; self.t_len];
-            ws.coef = vec![0.0; self.ncoef];
-            ws.te = vec![0.0; 12 * self.max_nc];
-            ws.at = vec![0.0; 12 * self.max_nc];
-            ws.out = vec![0.0; self.max_nc * self.max_nc];
+        if ws.t.len() != self.st.t_len {
+            ws.t = vec![0.0; self.st.t_len];
+            ws.coef = vec![0.0; self.st.ncoef];
+            ws.te = vec![0.0; 12 * self.st.max_nc];
+            ws.at = vec![0.0; 12 * self.st.max_nc];
+            ws.out = vec![0.0; self.st.max_nc * self.st.max_nc];
         }
         self.coefficients(frame, &mut ws.coef)?;
         // T values, rows in resolution order (masters first).
         let t = &mut ws.t;
         t.iter_mut().for_each(|v| *v = 0.0);
-        for op in &self.ops {
+        for op in &self.st.ops {
             let c = ws.coef[op.slot];
-            let d0 = self.t_ptr[op.dst];
+            let d0 = self.st.t_ptr[op.dst];
             match op.src {
                 Src::Coord { pos } => t[d0 + pos] += c,
                 Src::Row { row, map } => {
-                    let (s0, s1) = (self.t_ptr[row], self.t_ptr[row + 1]);
+                    let (s0, s1) = (self.st.t_ptr[row], self.st.t_ptr[row + 1]);
                     for (i, s) in (s0..s1).enumerate() {
                         let v = t[s];
-                        t[d0 + self.op_map[map + i] as usize] += c * v;
+                        t[d0 + self.st.op_map[map + i] as usize] += c * v;
                     }
                 }
             }
@@ -562,7 +639,7 @@ impl AssemblyPlan {
             Some((a, b)) => (Some(a), Some(b)),
             None => (None, None),
         };
-        for (i, (bm, p)) in frame.beams.iter().zip(&self.beam_plans).enumerate() {
+        for (i, (bm, p)) in frame.beams.iter().zip(&self.st.beam_plans).enumerate() {
             let (p1, p2) = (frame.nodes[bm.n1], frame.nodes[bm.n2]);
             let (re, l) = local_frame(&p1, &p2, &bm.width_dir).ok_or(FeError::DegenerateBeam(i))?;
             if !(bm.section.w > 0.0 && bm.section.h > 0.0) {
@@ -593,7 +670,7 @@ impl AssemblyPlan {
                 p,
                 ke.as_slice(),
                 12,
-                &self.t_ptr,
+                &self.st.t_ptr,
                 t,
                 &mut ws.te,
                 &mut ws.at,
@@ -604,7 +681,7 @@ impl AssemblyPlan {
                 p,
                 me.as_slice(),
                 12,
-                &self.t_ptr,
+                &self.st.t_ptr,
                 t,
                 &mut ws.te,
                 &mut ws.at,
@@ -612,13 +689,13 @@ impl AssemblyPlan {
             );
             scatter_upper(p.nc, &ws.out, &p.map[nm..], mr, mv);
         }
-        for (body, p) in frame.bodies.iter().zip(&self.body_plans) {
+        for (body, p) in frame.bodies.iter().zip(&self.st.body_plans) {
             let mb = body.mass_matrix();
             congruence(
                 p,
                 mb.as_slice(),
                 6,
-                &self.t_ptr,
+                &self.st.t_ptr,
                 t,
                 &mut ws.te,
                 &mut ws.at,
@@ -632,7 +709,7 @@ impl AssemblyPlan {
     fn coefficients(&self, frame: &Frame, coef: &mut [f64]) -> Result<(), FeError> {
         coef[0] = 1.0;
         for (ji, j) in frame.joints.iter().enumerate() {
-            let b = self.coef_base[ji];
+            let b = self.st.coef_base[ji];
             let offset = |coef: &mut [f64], d: Vector3<f64>| {
                 // -S(d): row k, column j.
                 let s = -super::rigid::skew(&d);
@@ -642,7 +719,7 @@ impl AssemblyPlan {
                     }
                 }
             };
-            match (self.coef_kind[ji], j) {
+            match (self.st.coef_kind[ji], j) {
                 (CoefKind::None, Joint::Clamp { .. } | Joint::Restrain { .. }) => {}
                 (CoefKind::Bearing, Joint::Bearing { axis, .. }) => {
                     let a = unit(axis, "bearing")?;
@@ -793,6 +870,38 @@ mod tests {
     use crate::fe::assemble;
     use crate::kinematics::Pose;
     use crate::mechanism::{build, Design};
+
+    /// The structure cache: a design of other dimensions and sections shares the first
+    /// one's structure and assembles the same bits as a plan resolved from scratch; another
+    /// mesh (another topology) gets its own.
+    #[test]
+    fn shared_structure_gives_the_bits_of_a_fresh_one() {
+        let d1 = Design::default();
+        let mut d2 = Design::default();
+        d2.r1 *= 1.1;
+        d2.l_ab *= 0.9;
+        d2.a_arm.w *= 1.3;
+        let f1 = build(&d1, Pose::HOME, 1).unwrap().frame;
+        let f2 = build(&d2, Pose::new(0.1, 0.2), 1).unwrap().frame;
+        let p1 = AssemblyPlan::new(&f1).unwrap();
+        let p2 = AssemblyPlan::new(&f2).unwrap();
+        assert!(Arc::ptr_eq(&p1.st, &p2.st));
+        let fresh = AssemblyPlan {
+            st: Arc::new(Structure::new(&f2).unwrap()),
+            locals: p2.locals.clone(),
+        };
+        let mut ws = PlanWorkspace::default();
+        let (mut k, mut m) = p2.pattern();
+        let (mut k2, mut m2) = fresh.pattern();
+        p2.assemble_into(&f2, &mut ws, &mut k, &mut m).unwrap();
+        fresh.assemble_into(&f2, &mut ws, &mut k2, &mut m2).unwrap();
+        let bits = |a: &SymSparse| a.values().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!((k.row_ptr(), k.col_idx()), (k2.row_ptr(), k2.col_idx()));
+        assert_eq!((bits(&k), bits(&m)), (bits(&k2), bits(&m2)));
+        assert!(k.values().iter().any(|&v| v != 0.0));
+        let p3 = AssemblyPlan::new(&build(&d1, Pose::HOME, 2).unwrap().frame).unwrap();
+        assert!(!Arc::ptr_eq(&p1.st, &p3.st) && p3.n() > p1.n());
+    }
 
     /// The plan reproduces the triplet assembly (same coordinate numbering) at several poses
     /// and meshes, from one plan per mesh.

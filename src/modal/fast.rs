@@ -510,6 +510,27 @@ impl FastSolver {
             stats: SolveStats::default(),
         }
     }
+    /// [`FastSolver::from_shared`] with buffers of an earlier solver
+    /// ([`FastSolver::into_workspace`]): they are resized as needed and every solve writes
+    /// what it reads, so the results are those of fresh buffers (the same holds for one
+    /// solver's successive solves).
+    pub fn from_shared_with(
+        sym: std::sync::Arc<Symbolic>,
+        opts: FastOptions,
+        mut ws: Workspace,
+    ) -> FastSolver {
+        ws.hint = 0;
+        FastSolver {
+            sym,
+            ws,
+            opts,
+            stats: SolveStats::default(),
+        }
+    }
+    /// The solver's buffers, for [`FastSolver::from_shared_with`].
+    pub fn into_workspace(self) -> Workspace {
+        self.ws
+    }
     /// The pattern analysis.
     pub fn symbolic(&self) -> &Symbolic {
         &self.sym
