@@ -544,7 +544,7 @@ where
         while done.load(Ordering::Acquire) < n {
             std::hint::spin_loop();
             spins += 1;
-            if spins % 4096 == 0 {
+            if spins.is_multiple_of(4096) {
                 std::thread::yield_now();
             }
         }
