@@ -3,7 +3,7 @@
 use faer::Mat;
 use std::sync::{Arc, Mutex};
 
-use crate::fe::plan::{AssemblyPlan, PlanWorkspace};
+use crate::fe::plan::{AssemblyPlan, PlanWorkspace, Remap};
 use crate::fe::{assemble, Assembled, FeError, Triplets};
 use crate::kinematics::Pose;
 use crate::mechanism::{build, Design, DesignError, Mechanism};
@@ -120,6 +120,8 @@ pub struct FastModel {
     mesh: usize,
     plan: AssemblyPlan,
     symbolic: Arc<Symbolic>,
+    /// The plan's scatter maps into the solver's envelope arrays.
+    remap: Remap,
     opts: FastOptions,
     /// The lowest [`SHIFT_HINTS`] eigenvalues at the home pose: the shifts of
     /// [`FastSolver::solve_values_shifted_into`] (empty if that solve failed).
@@ -191,11 +193,14 @@ impl FastModel {
         let (k, m) = plan.pattern();
         let symbolic = shared_symbolic(&k, &m)?;
         let check_mass = opts.check_mass;
+        let env = symbolic.profile();
+        let remap = plan.remap(symbolic.k_positions(), symbolic.m_positions(), env, env)?;
         let mut model = FastModel {
             design: design.clone(),
             mesh,
             plan,
             symbolic,
+            remap,
             // M is checked once per design (at the home pose, below) instead of at every
             // pose: the per-pose Lanczos still rejects an indefinite M through negative
             // M-norms, but without the pivot.
@@ -358,16 +363,10 @@ impl PoseSession<'_> {
         frame: &crate::fe::Frame,
         nev: usize,
     ) -> Result<(), AnalysisError> {
-        let sym = &self.model.symbolic;
         let (kb, mb) = self.solver.prepared_buffers(nev);
-        self.model.plan.assemble_remapped(
-            frame,
-            &mut self.ws,
-            kb,
-            mb,
-            sym.k_positions(),
-            sym.m_positions(),
-        )?;
+        self.model
+            .plan
+            .assemble_remapped(frame, &mut self.ws, kb, mb, &self.model.remap)?;
         Ok(())
     }
 

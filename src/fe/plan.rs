@@ -165,6 +165,18 @@ pub struct PlanWorkspace {
     out: Vec<f64>,
 }
 
+/// Element scatter maps of one plan composed with target positions
+/// ([`AssemblyPlan::remap`]).
+#[derive(Clone, Debug)]
+pub struct Remap {
+    st: Arc<Structure>,
+    /// Per beam: K positions, then M positions (upper triangle, row-major, as the plan's maps).
+    beams: Vec<Vec<u32>>,
+    bodies: Vec<Vec<u32>>,
+    klen: usize,
+    mlen: usize,
+}
+
 /// Local element matrices of a beam at the plan's frame: the length, the section and
 /// material they were computed for, and `(k, m)`.
 type Local = (f64, [f64; 5], Mat12, Mat12);
@@ -570,34 +582,77 @@ impl AssemblyPlan {
         self.assemble_values(frame, ws, k.values_mut(), m.values_mut(), None)
     }
 
-    /// As [`AssemblyPlan::assemble_into`], but entry `q` of K's (M's) upper-triangle CSR values
-    /// lands at `kout[kpos[q]]` (`mout[mpos[q]]`): an assembly straight into another storage
-    /// of the same pattern (the fast solver's envelope), without the CSR copy and its scatter.
-    /// `kpos`, `mpos` must be injective; `kout`, `mout` are zeroed first.
+    /// The element scatter maps composed with target positions: entry `q` of the CSR pattern
+    /// of K ([`AssemblyPlan::pattern`]) goes to `kout[kpos[q]]`, of M to `mout[mpos[q]]`, in
+    /// target arrays of `klen` and `mlen` entries (e.g. a solver's envelope, ordered its
+    /// way); `kpos` and `mpos` must be injective. Made once per design; [`AssemblyPlan::assemble_remapped`] then writes through it.
+    pub fn remap(
+        &self,
+        kpos: &[usize],
+        mpos: &[usize],
+        klen: usize,
+        mlen: usize,
+    ) -> Result<Remap, FeError> {
+        let ok = |pos: &[usize], len: usize, pat: &SymSparse| {
+            pos.len() == pat.nnz() && pos.iter().all(|&p| p < len) && len <= u32::MAX as usize
+        };
+        if !ok(kpos, klen, &self.st.k0) || !ok(mpos, mlen, &self.st.m0) {
+            return Err(FeError::BadJoint(
+                "target positions do not match the assembly plan".into(),
+            ));
+        }
+        let compose = |map: &[u32], pos: &[usize]| -> Vec<u32> {
+            map.iter().map(|&q| pos[q as usize] as u32).collect()
+        };
+        let beams = self
+            .st
+            .beam_plans
+            .iter()
+            .map(|p| {
+                let nm = p.map.len() / 2;
+                let mut v = compose(&p.map[..nm], kpos);
+                v.extend(compose(&p.map[nm..], mpos));
+                v
+            })
+            .collect();
+        let bodies = self
+            .st
+            .body_plans
+            .iter()
+            .map(|p| compose(&p.map, mpos))
+            .collect();
+        Ok(Remap {
+            st: self.st.clone(),
+            beams,
+            bodies,
+            klen,
+            mlen,
+        })
+    }
+
+    /// [`AssemblyPlan::assemble_into`] straight into other storage through a [`Remap`] of
+    /// this plan: `kout` and `mout` are zeroed and every element adds its entries there.
     pub fn assemble_remapped(
         &self,
         frame: &Frame,
         ws: &mut PlanWorkspace,
         kout: &mut [f64],
         mout: &mut [f64],
-        kpos: &[usize],
-        mpos: &[usize],
+        remap: &Remap,
     ) -> Result<(), FeError> {
-        let ok = |pos: &[usize], out: &[f64], pat: &SymSparse| {
-            pos.len() == pat.nnz() && pos.iter().all(|&p| p < out.len())
-        };
         if frame.nodes.len() != self.st.nodes
             || frame.bodies.len() != self.st.bodies
             || frame.beams.len() != self.st.beams
             || frame.joints.len() != self.st.joints
-            || !ok(kpos, kout, &self.st.k0)
-            || !ok(mpos, mout, &self.st.m0)
+            || !Arc::ptr_eq(&remap.st, &self.st)
+            || kout.len() != remap.klen
+            || mout.len() != remap.mlen
         {
             return Err(FeError::BadJoint(
                 "frame or target storage do not match the assembly plan".into(),
             ));
         }
-        self.assemble_values(frame, ws, kout, mout, Some((kpos, mpos)))
+        self.assemble_values(frame, ws, kout, mout, Some(remap))
     }
 
     fn assemble_values(
@@ -606,7 +661,7 @@ impl AssemblyPlan {
         ws: &mut PlanWorkspace,
         kv: &mut [f64],
         mv: &mut [f64],
-        remap: Option<(&[usize], &[usize])>,
+        remap: Option<&Remap>,
     ) -> Result<(), FeError> {
         if ws.t.len() != self.st.t_len {
             ws.t = vec![0.0; self.st.t_len];
@@ -635,10 +690,6 @@ impl AssemblyPlan {
         }
         kv.iter_mut().for_each(|v| *v = 0.0);
         mv.iter_mut().for_each(|v| *v = 0.0);
-        let (kr, mr) = match remap {
-            Some((a, b)) => (Some(a), Some(b)),
-            None => (None, None),
-        };
         for (i, (bm, p)) in frame.beams.iter().zip(&self.st.beam_plans).enumerate() {
             let (p1, p2) = (frame.nodes[bm.n1], frame.nodes[bm.n2]);
             let (re, l) = local_frame(&p1, &p2, &bm.width_dir).ok_or(FeError::DegenerateBeam(i))?;
@@ -665,7 +716,8 @@ impl AssemblyPlan {
             };
             let ke = to_global(kl, &re);
             let me = to_global(ml, &re);
-            let nm = p.map.len() / 2;
+            let map = remap.map_or(&p.map[..], |r| &r.beams[i]);
+            let nm = map.len() / 2;
             congruence(
                 p,
                 ke.as_slice(),
@@ -676,7 +728,7 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map[..nm], kr, kv);
+            scatter_upper(p.nc, &ws.out, &map[..nm], kv);
             congruence(
                 p,
                 me.as_slice(),
@@ -687,10 +739,11 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map[nm..], mr, mv);
+            scatter_upper(p.nc, &ws.out, &map[nm..], mv);
         }
-        for (body, p) in frame.bodies.iter().zip(&self.st.body_plans) {
+        for (j, (body, p)) in frame.bodies.iter().zip(&self.st.body_plans).enumerate() {
             let mb = body.mass_matrix();
+            let map = remap.map_or(&p.map[..], |r| &r.bodies[j]);
             congruence(
                 p,
                 mb.as_slice(),
@@ -701,7 +754,7 @@ impl AssemblyPlan {
                 &mut ws.at,
                 &mut ws.out,
             );
-            scatter_upper(p.nc, &ws.out, &p.map, mr, mv);
+            scatter_upper(p.nc, &ws.out, map, mv);
         }
         Ok(())
     }
@@ -841,26 +894,17 @@ fn congruence(
     }
 }
 
+/// Add the upper triangle of `out` (`nc x nc`, row-major) at `vals[map[..]]`.
 #[inline]
-fn scatter_upper(nc: usize, out: &[f64], map: &[u32], remap: Option<&[usize]>, vals: &mut [f64]) {
-    let mut idx = 0;
-    match remap {
-        None => {
-            for p in 0..nc {
-                for q in p..nc {
-                    vals[map[idx] as usize] += out[p * nc + q];
-                    idx += 1;
-                }
-            }
+fn scatter_upper(nc: usize, out: &[f64], map: &[u32], vals: &mut [f64]) {
+    let mut rest = map;
+    for p in 0..nc {
+        let row = &out[p * nc + p..(p + 1) * nc];
+        let (m, r) = rest.split_at(row.len());
+        for (&v, &i) in row.iter().zip(m) {
+            vals[i as usize] += v;
         }
-        Some(r) => {
-            for p in 0..nc {
-                for q in p..nc {
-                    vals[r[map[idx] as usize]] += out[p * nc + q];
-                    idx += 1;
-                }
-            }
-        }
+        rest = r;
     }
 }
 
@@ -918,7 +962,8 @@ mod tests {
         let kpos: Vec<usize> = (0..nk).map(|q| 2 * (nk - 1 - q) + 1).collect();
         let mpos: Vec<usize> = (0..nm).map(|q| 3 * q).collect();
         let (mut ko, mut mo) = (vec![7.0; 2 * nk], vec![7.0; 3 * nm]);
-        plan.assemble_remapped(&f, &mut ws, &mut ko, &mut mo, &kpos, &mpos)
+        let remap = plan.remap(&kpos, &mpos, 2 * nk, 3 * nm).unwrap();
+        plan.assemble_remapped(&f, &mut ws, &mut ko, &mut mo, &remap)
             .unwrap();
         for q in 0..nk {
             assert_eq!(ko[kpos[q]], k.values()[q]);
@@ -927,9 +972,10 @@ mod tests {
         for q in 0..nm {
             assert_eq!(mo[mpos[q]], m.values()[q]);
         }
-        // a map that does not fit the target is refused
+        // a map that does not fit the target is refused, and so is a target of another size
+        assert!(plan.remap(&kpos, &mpos, nk, 3 * nm).is_err());
         assert!(plan
-            .assemble_remapped(&f, &mut ws, &mut ko[..nk], &mut mo, &kpos, &mpos)
+            .assemble_remapped(&f, &mut ws, &mut ko[..nk], &mut mo, &remap)
             .is_err());
     }
 
