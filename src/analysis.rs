@@ -603,6 +603,32 @@ mod workspace_tests {
         }
     }
 
+    /// A session on buffers left by a bigger solve (a thread's spare) gives the bits of one on
+    /// a fresh thread, nev 1 and 4.
+    #[test]
+    fn reused_session_buffers_give_fresh_bits() {
+        let model = FastModel::new(&Design::default(), 1).unwrap();
+        let poses = [Pose::HOME, Pose::new(0.3, -0.2), Pose::new(-0.1, 0.45)];
+        let run = move |m: &FastModel| -> Vec<u64> {
+            let mut s = m.session();
+            let mut v = Vec::new();
+            for nev in [1, 4] {
+                for &p in &poses {
+                    v.extend(s.frequencies(p, nev, false).unwrap().iter().map(|f| f.to_bits()));
+                }
+            }
+            v
+        };
+        let m2 = model.clone();
+        let fresh = std::thread::spawn(move || run(&m2)).join().unwrap();
+        {
+            // leave this thread's spare buffers sized for 10 pairs with vectors
+            let mut s = model.session();
+            s.solve(Pose::new(0.2, 0.1), 10, false).unwrap();
+        }
+        assert_eq!(run(&model), fresh);
+    }
+
     /// The shared-counter loop: every index exactly once, results in index order, per-thread
     /// state, for pools of 1 to 3 threads and any item count; a panicking item is re-raised
     /// instead of leaving the caller spinning.

@@ -353,7 +353,11 @@ impl Symbolic {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     n: usize,
+    /// Krylov dimension of a round (from the current call's wanted count).
     cap: usize,
+    /// Columns allocated for it (at least `cap`).
+    cap_alloc: usize,
+    /// Lock slots allocated (capacity only).
     lcap: usize,
     kenv: Vec<f64>,
     menv: Vec<f64>,
@@ -412,15 +416,24 @@ impl Workspace {
         };
         let cap = cap_auto.min(n).max(1);
         let lcap = (want + 8).min(n).max(want.min(n));
-        if self.n == n && self.cap >= cap && self.lcap >= lcap && self.kenv.len() == sym.env.len() {
+        // `cap` bounds the Krylov dimension of a round, so it is set from this call alone
+        // (buffers left larger by an earlier, bigger solve must not change the results)
+        if self.n == n
+            && self.cap_alloc >= cap
+            && self.lcap >= lcap
+            && self.kenv.len() == sym.env.len()
+        {
+            self.cap = cap;
             return;
         }
-        let cap = cap.max(self.cap).min(n);
-        let lcap = lcap.max(self.lcap).min(n);
+        let cap_alloc = if self.n == n { cap.max(self.cap_alloc) } else { cap };
+        let lcap = if self.n == n { lcap.max(self.lcap) } else { lcap };
         let e = sym.env.len();
         self.n = n;
         self.cap = cap;
+        self.cap_alloc = cap_alloc;
         self.lcap = lcap;
+        let cap = cap_alloc;
         self.kenv = vec![0.0; e];
         self.menv = vec![0.0; e];
         self.kval = vec![0.0; sym.kc.nnz()];
@@ -1002,7 +1015,7 @@ fn grow_lock(ws: &mut Workspace, want: usize) {
     ws.lval.resize(lcap, 0.0);
     ws.lres.resize(lcap, 0.0);
     ws.lest.resize(lcap, 0.0);
-    let c = ws.cap.max(lcap);
+    let c = ws.cap_alloc.max(lcap);
     ws.idx.resize(c, 0);
     ws.coef.resize(c, 0.0);
     ws.sg.resize(lcap * lcap, 0.0);
@@ -2183,6 +2196,22 @@ mod tests {
         }
         values_agree(&f.values, &d.values, nev, tol)?;
         Ok(())
+    }
+
+    /// A workspace left large by a bigger solve sets the Krylov dimension from the current
+    /// call alone, as a fresh one does (the dimension bounds a round, so it changes results).
+    #[test]
+    fn reused_workspace_has_the_fresh_krylov_dimension() {
+        let (k, m) = random_frame(5, 22, 3, 1).assemble();
+        let sym = Symbolic::new(&k, &m).unwrap();
+        let opts = FastOptions::default();
+        for want in [1, 3, 6] {
+            let mut big = Workspace::new(&sym, 12, &opts);
+            big.ensure(&sym, want, &opts);
+            let fresh = Workspace::new(&sym, want, &opts);
+            assert_eq!(big.cap, fresh.cap, "want {want}");
+            assert!(big.cap < big.cap_alloc);
+        }
     }
 
     #[test]
