@@ -459,8 +459,32 @@ pub fn workspace_frequencies(
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
     init_threads();
     design.check_geometry()?;
-    let model = FastModel::new(design, mesh)?;
-    model_frequencies(&model, poses, nev, parallel, WARM_CHAIN)
+    let ready = (parallel && rayon::current_num_threads() > 1).then(wake_helpers);
+    let model = FastModel::new(design, mesh);
+    if let Some(r) = ready {
+        r.store(true, std::sync::atomic::Ordering::Release);
+    }
+    model_frequencies(&model?, poses, nev, parallel, WARM_CHAIN)
+}
+
+/// Wake the pool's other workers while this thread builds the design's model: each spins
+/// until the returned flag is set (or 200 us pass) and then goes back to the pool, where the
+/// pose loop's helper job is about to arrive. Waking a sleeping worker takes tens of us on
+/// this kind of VM; this way it overlaps the per-design setup instead of delaying the poses.
+fn wake_helpers() -> Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let ready = Arc::new(AtomicBool::new(false));
+    for _ in 1..rayon::current_num_threads() {
+        let r = ready.clone();
+        rayon::spawn(move || {
+            let t = std::time::Instant::now();
+            while !r.load(Ordering::Acquire) && t.elapsed() < std::time::Duration::from_micros(200)
+            {
+                std::hint::spin_loop();
+            }
+        });
+    }
+    ready
 }
 
 /// As [`workspace_frequencies`] for a prepared model and a chosen chain length (1: no warm

@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use super::CliError;
-use crate::analysis::{model_frequencies, pose_frequencies_dense, FastModel, WARM_CHAIN};
+use crate::analysis::{pose_frequencies_dense, workspace_frequencies, FastModel};
 use crate::kinematics::{Pose, Workspace};
 use crate::study::Study;
 
@@ -139,9 +139,8 @@ fn ms_per_design(
             (0..n)
                 .map(|_| {
                     let t0 = Instant::now();
-                    let model = FastModel::new(study.design(), mesh).map_err(rt)?;
-                    let f =
-                        model_frequencies(&model, poses, nev, parallel, WARM_CHAIN).map_err(rt)?;
+                    let f = workspace_frequencies(study.design(), poses, mesh, nev, parallel)
+                        .map_err(rt)?;
                     let t = t0.elapsed().as_secs_f64() * 1e3;
                     std::hint::black_box(f);
                     Ok(t)
@@ -512,9 +511,11 @@ fn markdown(
            as the last fallback), cold start, one thread; median over {} sweeps of all \
            workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
            self-adjoint eigen (`pose_modes`), median over 3 sweeps.\n\
-         - One design: `FastModel::new` (assembly plan, M check; the RCM/envelope analysis is \
-           shared by every design with the same pattern) plus all poses, in a rayon pool of 1 \
-           or 2 threads, the timed loop running on a pool worker as `kedopt`'s commands do; the \
+         - One design: `workspace_frequencies`, as the optimiser evaluates a design: the \
+           model (local element matrices, M check, the home-pose shift solve; the assembly \
+           plan's structure and the RCM/envelope analysis are shared by every design of the \
+           topology) plus all poses, in a rayon pool of 1 or 2 threads (with 2, the poses on a \
+           shared counter), the timed loop running on a pool worker as `kedopt`'s commands do; the \
            two pools alternate in blocks of 6 runs so that both see the same load; medians of \
            {} runs each (20 for the grid table); the speedup is the median over blocks of the \
            ratio of the blocks' medians.\n\
