@@ -459,7 +459,10 @@ pub fn workspace_frequencies(
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
     init_threads();
     design.check_geometry()?;
-    let ready = (parallel && rayon::current_num_threads() > 1).then(wake_helpers);
+    // not when this thread has queued work of its own (designs evaluated in parallel): the
+    // other workers are busy with that, and a spinner would only hold one of them up
+    let alone = rayon_core::current_thread_has_pending_tasks() != Some(true);
+    let ready = (parallel && alone && rayon::current_num_threads() > 1).then(wake_helpers);
     let model = FastModel::new(design, mesh);
     if let Some(r) = ready {
         r.store(true, std::sync::atomic::Ordering::Release);
@@ -526,7 +529,9 @@ pub fn model_frequencies(
 /// index order. The caller spins for the last helpers' items instead of sleeping in a join:
 /// on this kind of VM a sleeping thread takes ~40 us to wake, most of the imbalance of a
 /// 49-pose design. Each item's result depends on its index alone, so the output does not
-/// depend on the thread count or on who computed what.
+/// depend on the thread count or on who computed what. Items must not wait on other rayon
+/// work (faer runs sequentially here, see [`init_threads`]): the spin would then block a
+/// worker that such work may need.
 fn shared_loop<S, T, F>(threads: usize, n: usize, f: F) -> Vec<T>
 where
     S: Default,

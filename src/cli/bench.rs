@@ -117,14 +117,16 @@ fn dense_us_per_pose(
 /// of two. The timed loop runs on a worker of the pool, as `kedopt` runs its commands. The two
 /// pools alternate in blocks of [`BLOCK`] runs so that both see the same load on a shared
 /// machine: `(median 1 thread, median 2 threads, median over blocks of the ratio of the
-/// blocks' medians)`.
+/// blocks' medians, share of the 2-thread runs taking at least 0.9 of their block's 1-thread
+/// median)`. The last counts designs whose helper thread hardly took part: on a shared VM an
+/// idle vCPU can take milliseconds to wake.
 fn ms_per_design(
     study: &Study,
     mesh: usize,
     poses: &[Pose],
     nev: usize,
     reps: usize,
-) -> Result<(f64, f64, f64), CliError> {
+) -> Result<(f64, f64, f64, f64), CliError> {
     const BLOCK: usize = 6;
     let pool = |threads| {
         rayon::ThreadPoolBuilder::new()
@@ -150,16 +152,20 @@ fn ms_per_design(
     };
     let (mut t1, mut t2, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
     let mut done = 0;
+    let mut stalled = 0;
     while done < reps {
         let n = BLOCK.min(reps - done);
         let mut a = block(&p1, n)?;
         let mut b = block(&p2, n)?;
         t1.extend_from_slice(&a);
         t2.extend_from_slice(&b);
-        ratio.push(median(&mut a) / median(&mut b));
+        let ma = median(&mut a);
+        stalled += b.iter().filter(|&&t| t >= 0.9 * ma).count();
+        ratio.push(ma / median(&mut b));
         done += n;
     }
-    Ok((median(&mut t1), median(&mut t2), median(&mut ratio)))
+    let share = stalled as f64 / reps.max(1) as f64;
+    Ok((median(&mut t1), median(&mut t2), median(&mut ratio), share))
 }
 
 fn cpu_model() -> String {
@@ -208,8 +214,8 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
     eprintln!("per pose: fast {us_fast:.1} us (nev 1: {us_fast1:.1}), dense {us_dense:.1} us");
-    let (t1, t2, speedup) = ms_per_design(study, mesh, &poses, nev, REPS_DESIGN)?;
-    let (t1n1, t2n1, _) = ms_per_design(study, mesh, &poses, 1, REPS_DESIGN)?;
+    let (t1, t2, speedup, stalled) = ms_per_design(study, mesh, &poses, nev, REPS_DESIGN)?;
+    let (t1n1, t2n1, _, _) = ms_per_design(study, mesh, &poses, 1, REPS_DESIGN)?;
     let dense_design = us_dense * poses.len() as f64 / 1e3;
     eprintln!(
         "per design: {t1:.3} ms (1 thread), {t2:.3} ms (2 threads); nev 1: {t1n1:.3} / {t2n1:.3}"
@@ -254,7 +260,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
             },
         };
         let ps = poses_of(&ws)?;
-        let (a, b, _) = ms_per_design(study, mesh, &ps, nev, 20)?;
+        let (a, b, _, _) = ms_per_design(study, mesh, &ps, nev, 20)?;
         eprintln!(
             "grid {g}: {} poses, {a:.3} ms (1 thread), {b:.3} ms (2 threads)",
             ps.len()
@@ -316,6 +322,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         "ms_per_design_nev1": {"threads_1": t1n1, "threads_2": t2n1},
         "ms_per_design_dense": dense_design,
         "speedup_2_threads": speedup,
+        "two_thread_runs_without_speedup": stalled,
         "max_rel_eigenvalue_diff": max_rel,
         "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3})).collect::<Vec<_>>(),
         "mesh_exponent": mesh_exponent,
@@ -451,6 +458,10 @@ fn markdown(
         f(&j["speedup_2_threads"])
     );
     s += &format!(
+        "| 2-thread runs no faster than 0.9 of the 1-thread median (the second worker woke too late to help) | {:.0} % | |\n",
+        100.0 * f(&j["two_thread_runs_without_speedup"])
+    );
+    s += &format!(
         "| max relative eigenvalue difference fast vs dense over the workspace | {:.1e} | |\n\n",
         f(&j["max_rel_eigenvalue_diff"])
     );
@@ -518,7 +529,10 @@ fn markdown(
            shared counter), the timed loop running on a pool worker as `kedopt`'s commands do; the \
            two pools alternate in blocks of 6 runs so that both see the same load; medians of \
            {} runs each (20 for the grid table); the speedup is the median over blocks of the \
-           ratio of the blocks' medians.\n\
+           ratio of the blocks' medians. On a shared VM an idle vCPU can take milliseconds \
+           to wake: a 2-thread design whose helper starts that late runs at 1-thread speed (the \
+           headline table gives the share of such runs; the grid table's rows, 20 runs each, \
+           can fall in such a phase).\n\
          - Mesh table: the fast path over all poses (fewer sweeps at mesh 4, 8); the dense \
            oracle over all poses at mesh 1, 2 and the first five at mesh 4, 8, one sweep.\n",
         j["machine"]["nproc"],

@@ -148,6 +148,10 @@ fn shared_structure(frame: &Frame) -> Result<Arc<Structure>, FeError> {
     }
     let s = Arc::new(Structure::new(frame)?);
     let mut c = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    // another thread may have resolved the same topology meanwhile: keep one
+    if let Some((_, t)) = c.iter().find(|(k, _)| *k == key) {
+        return Ok(t.clone());
+    }
     if c.len() >= KEEP {
         c.remove(0);
     }
@@ -663,7 +667,11 @@ impl AssemblyPlan {
         mv: &mut [f64],
         remap: Option<&Remap>,
     ) -> Result<(), FeError> {
-        if ws.t.len() != self.st.t_len {
+        // sized for this structure (a thread's spare workspace may come from another one)
+        if ws.t.len() != self.st.t_len
+            || ws.coef.len() != self.st.ncoef
+            || ws.out.len() != self.st.max_nc * self.st.max_nc
+        {
             ws.t = vec![0.0; self.st.t_len];
             ws.coef = vec![0.0; self.st.ncoef];
             ws.te = vec![0.0; 12 * self.st.max_nc];
@@ -850,7 +858,7 @@ fn congruence(
     let nc = p.nc;
     let _ = te;
     if let Some(sel) = &p.sel {
-        // out_pq = t_p t_q A[i_p, i_q]
+        // out_pq = t_p t_q A[i_q, i_p] (= A[i_p, i_q]: `a` is symmetric, column-major)
         let out = &mut out[..nc * nc];
         for (pp, &(ip, tp)) in sel.iter().enumerate() {
             let vp = t[tp as usize];
@@ -914,6 +922,41 @@ mod tests {
     use crate::fe::assemble;
     use crate::kinematics::Pose;
     use crate::mechanism::{build, Design};
+
+    /// One workspace serves plans of different structures in turn (a thread's spare buffers
+    /// move between designs): a bearing and a node with three fixed DOF give T the same
+    /// number of entries but different coefficient counts and element widths.
+    #[test]
+    fn workspace_moves_between_structures() {
+        use crate::fe::section::{Material, Rect};
+        let frame = |j: Joint| {
+            let mut f = Frame::default();
+            let g = f.group("g");
+            let a = f.add_node(Vector3::zeros(), g);
+            let b = f.add_node(Vector3::new(0.4, 0.0, 0.0), g);
+            f.add_beam(a, b, Rect::new(0.02, 0.03), Material::default(), Vector3::y());
+            f.joints.push(j);
+            f
+        };
+        let f1 = frame(Joint::Bearing {
+            node: 0,
+            axis: Vector3::z(),
+        });
+        let f2 = frame(Joint::Restrain {
+            node: 0,
+            dofs: [true, true, true, false, false, false],
+        });
+        let (p1, p2) = (AssemblyPlan::new(&f1).unwrap(), AssemblyPlan::new(&f2).unwrap());
+        let mut ws = PlanWorkspace::default();
+        let (mut k1, mut m1) = p1.pattern();
+        p1.assemble_into(&f1, &mut ws, &mut k1, &mut m1).unwrap();
+        let (mut k2, mut m2) = p2.pattern();
+        p2.assemble_into(&f2, &mut ws, &mut k2, &mut m2).unwrap();
+        let (mut k3, mut m3) = p2.pattern();
+        p2.assemble_into(&f2, &mut PlanWorkspace::default(), &mut k3, &mut m3)
+            .unwrap();
+        assert_eq!((k2.values(), m2.values()), (k3.values(), m3.values()));
+    }
 
     /// The structure cache: a design of other dimensions and sections shares the first
     /// one's structure and assembles the same bits as a plan resolved from scratch; another

@@ -422,6 +422,8 @@ impl Workspace {
             && self.cap_alloc >= cap
             && self.lcap >= lcap
             && self.kenv.len() == sym.env.len()
+            && self.kval.len() == sym.kc.nnz()
+            && self.mval.len() == sym.mc.nnz()
         {
             self.cap = cap;
             return;
