@@ -457,17 +457,38 @@ pub fn workspace_frequencies(
     nev: usize,
     parallel: bool,
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
+    use std::sync::atomic::Ordering;
     init_threads();
     design.check_geometry()?;
-    // not when this thread has queued work of its own (designs evaluated in parallel): the
-    // other workers are busy with that, and a spinner would only hold one of them up
-    let alone = rayon_core::current_thread_has_pending_tasks() != Some(true);
+    // Spinning helpers only for a design evaluated alone: when designs run in parallel the
+    // other workers are busy with those, and a spinner would only hold one of them up.
+    let _active = Active::enter();
+    let alone = ACTIVE.load(Ordering::Relaxed) == 1;
     let ready = (parallel && alone && rayon::current_num_threads() > 1).then(wake_helpers);
     let model = FastModel::new(design, mesh);
     if let Some(r) = ready {
-        r.store(true, std::sync::atomic::Ordering::Release);
+        r.store(true, Ordering::Release);
     }
     model_frequencies(&model?, poses, nev, parallel, WARM_CHAIN)
+}
+
+/// Designs being evaluated by [`workspace_frequencies`] right now (all threads).
+static ACTIVE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Counts a design in [`ACTIVE`] while alive.
+struct Active;
+
+impl Active {
+    fn enter() -> Active {
+        ACTIVE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Active
+    }
+}
+
+impl Drop for Active {
+    fn drop(&mut self) {
+        ACTIVE.fetch_sub(1, std::sync::atomic::Ordering::Relaxed);
+    }
 }
 
 /// Wake the pool's other workers while this thread builds the design's model: each spins

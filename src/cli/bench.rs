@@ -215,7 +215,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
     eprintln!("per pose: fast {us_fast:.1} us (nev 1: {us_fast1:.1}), dense {us_dense:.1} us");
     let (t1, t2, speedup, stalled) = ms_per_design(study, mesh, &poses, nev, REPS_DESIGN)?;
-    let (t1n1, t2n1, _, _) = ms_per_design(study, mesh, &poses, 1, REPS_DESIGN)?;
+    let (t1n1, t2n1, _, stalled1) = ms_per_design(study, mesh, &poses, 1, REPS_DESIGN)?;
     let dense_design = us_dense * poses.len() as f64 / 1e3;
     eprintln!(
         "per design: {t1:.3} ms (1 thread), {t2:.3} ms (2 threads); nev 1: {t1n1:.3} / {t2n1:.3}"
@@ -260,12 +260,12 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
             },
         };
         let ps = poses_of(&ws)?;
-        let (a, b, _, _) = ms_per_design(study, mesh, &ps, nev, 20)?;
+        let (a, b, _, st) = ms_per_design(study, mesh, &ps, nev, 20)?;
         eprintln!(
             "grid {g}: {} poses, {a:.3} ms (1 thread), {b:.3} ms (2 threads)",
             ps.len()
         );
-        grid_rows.push((g, ps.len(), a, b));
+        grid_rows.push((g, ps.len(), a, b, st));
     }
 
     let (n1, u1) = (mesh_rows[0].1 as f64, mesh_rows[0].2);
@@ -323,10 +323,11 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         "ms_per_design_dense": dense_design,
         "speedup_2_threads": speedup,
         "two_thread_runs_without_speedup": stalled,
+        "two_thread_runs_without_speedup_nev1": stalled1,
         "max_rel_eigenvalue_diff": max_rel,
         "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3})).collect::<Vec<_>>(),
         "mesh_exponent": mesh_exponent,
-        "grid_scaling": grid_rows.iter().map(|r| json!({"grid": r.0, "poses": r.1, "ms_per_design_threads_1": r.2, "ms_per_design_threads_2": r.3})).collect::<Vec<_>>(),
+        "grid_scaling": grid_rows.iter().map(|r| json!({"grid": r.0, "poses": r.1, "ms_per_design_threads_1": r.2, "ms_per_design_threads_2": r.3, "two_thread_runs_without_speedup": r.4})).collect::<Vec<_>>(),
         "targets": targets.iter().map(|t| json!({"target": t.0, "met": t.1, "value": t.2})).collect::<Vec<_>>(),
         "machine": {"nproc": nproc, "cpu": cpu},
     });
@@ -458,8 +459,9 @@ fn markdown(
         f(&j["speedup_2_threads"])
     );
     s += &format!(
-        "| 2-thread runs no faster than 0.9 of the 1-thread median (the second worker woke too late to help) | {:.0} % | |\n",
-        100.0 * f(&j["two_thread_runs_without_speedup"])
+        "| 2-thread runs no faster than 0.9 of the 1-thread median (the second worker woke too late to help), nev 4 / nev 1 | {:.0} % / {:.0} % | |\n",
+        100.0 * f(&j["two_thread_runs_without_speedup"]),
+        100.0 * f(&j["two_thread_runs_without_speedup_nev1"])
     );
     s += &format!(
         "| max relative eigenvalue difference fast vs dense over the workspace | {:.1e} | |\n\n",
@@ -489,15 +491,16 @@ fn markdown(
         "\nFitted exponent of the fast path between mesh 1 and 8: t ~ n^{:.2}.\n\n",
         f(&j["mesh_exponent"])
     );
-    s += "## Scaling with the workspace grid\n\n| grid | poses | 1 thread [ms/design] | 2 threads [ms/design] | 1 thread [us/pose] |\n|---:|---:|---:|---:|---:|\n";
+    s += "## Scaling with the workspace grid\n\n| grid | poses | 1 thread [ms/design] | 2 threads [ms/design] | 1 thread [us/pose] | 2-thread runs without speedup |\n|---:|---:|---:|---:|---:|---:|\n";
     for r in j["grid_scaling"].as_array().unwrap() {
         s += &format!(
-            "| {} | {} | {:.3} | {:.3} | {:.1} |\n",
+            "| {} | {} | {:.3} | {:.3} | {:.1} | {:.0} % |\n",
             r["grid"],
             r["poses"],
             f(&r["ms_per_design_threads_1"]),
             f(&r["ms_per_design_threads_2"]),
-            1e3 * f(&r["ms_per_design_threads_1"]) / f(&r["poses"])
+            1e3 * f(&r["ms_per_design_threads_1"]) / f(&r["poses"]),
+            100.0 * f(&r["two_thread_runs_without_speedup"])
         );
     }
     s += "\n## Targets\n\n| target | met | measured |\n|---|---|---|\n";
