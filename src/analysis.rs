@@ -624,35 +624,6 @@ mod workspace_tests {
     use super::*;
     use crate::kinematics::Workspace;
 
-    /// Parallel equals sequential bit for bit in pools of 2 and 3 threads (whatever the
-    /// machine's core count), nev 1 and 4.
-    #[test]
-    fn parallel_poses_equal_sequential_bits() {
-        let poses: Vec<Pose> = Workspace::default_cone()
-            .samples()
-            .unwrap()
-            .iter()
-            .map(|s| s.pose)
-            .collect();
-        let d = Design::default();
-        for nev in [1, 4] {
-            let seq = workspace_frequencies(&d, &poses, 1, nev, false).unwrap();
-            for threads in [2, 3] {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                let par = pool
-                    .install(|| workspace_frequencies(&d, &poses, 1, nev, true))
-                    .unwrap();
-                let bits = |f: &Vec<Vec<f64>>| -> Vec<u64> {
-                    f.iter().flatten().map(|v| v.to_bits()).collect()
-                };
-                assert_eq!(bits(&par), bits(&seq), "{threads} threads, nev {nev}");
-            }
-        }
-    }
-
     /// A session on buffers left by a bigger solve (a thread's spare) gives the bits of one on
     /// a fresh thread, nev 1 and 4.
     #[test]

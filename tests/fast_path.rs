@@ -132,9 +132,23 @@ fn parallel_equals_sequential_bitwise() {
             }
         }
     }
-    let a = workspace_frequencies(&d, &poses, 1, 1, true).unwrap();
-    let b = workspace_frequencies(&d, &poses, 1, 1, false).unwrap();
-    assert_eq!(a, b);
+    // the optimiser's path (model setup, wake-up of the other workers, shared pose counter)
+    for nev in [1, 4] {
+        let seq = workspace_frequencies(&d, &poses, 1, nev, false).unwrap();
+        for threads in [2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let par = pool
+                .install(|| workspace_frequencies(&d, &poses, 1, nev, true))
+                .unwrap();
+            let bits = |f: &Vec<Vec<f64>>| -> Vec<u64> {
+                f.iter().flatten().map(|v| v.to_bits()).collect()
+            };
+            assert_eq!(bits(&par), bits(&seq), "nev {nev} threads {threads}");
+        }
+    }
 }
 
 /// Breakdowns are error values, never NaN frequencies.
