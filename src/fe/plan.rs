@@ -532,6 +532,19 @@ impl AssemblyPlan {
     /// of the same [`Topology`], and this frame's local element matrices.
     pub fn new(frame: &Frame) -> Result<AssemblyPlan, FeError> {
         let st = shared_structure(frame)?;
+        // the axes are checked when a structure is resolved; a cached one skips that, so
+        // check them here too (the same errors whichever frame filled the cache)
+        for j in &frame.joints {
+            match j {
+                Joint::Bearing { axis, .. } => {
+                    unit(axis, "bearing")?;
+                }
+                Joint::RevoluteNodes { axis, .. } | Joint::RevoluteBodies { axis, .. } => {
+                    unit(axis, "revolute")?;
+                }
+                _ => {}
+            }
+        }
         let locals = frame
             .beams
             .iter()
@@ -988,6 +1001,18 @@ mod tests {
         assert!(k.values().iter().any(|&v| v != 0.0));
         let p3 = AssemblyPlan::new(&build(&d1, Pose::HOME, 2).unwrap().frame).unwrap();
         assert!(!Arc::ptr_eq(&p1.st, &p3.st) && p3.n() > p1.n());
+        // a frame of the cached topology with a degenerate axis is refused all the same
+        let mut bad = f1.clone();
+        let j = bad
+            .joints
+            .iter_mut()
+            .find(|j| matches!(j, Joint::Bearing { .. } | Joint::RevoluteNodes { .. }))
+            .expect("the mechanism has an axis joint");
+        match j {
+            Joint::Bearing { axis, .. } | Joint::RevoluteNodes { axis, .. } => *axis *= 0.0,
+            _ => unreachable!(),
+        }
+        assert!(matches!(AssemblyPlan::new(&bad), Err(FeError::BadJoint(_))));
     }
 
     /// The plan reproduces the triplet assembly (same coordinate numbering) at several poses

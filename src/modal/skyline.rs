@@ -5,14 +5,15 @@
 /// Envelope structure.
 #[derive(Clone, Debug)]
 pub struct Envelope {
-    pub n: usize,
-    pub first: Vec<usize>,
-    pub ptr: Vec<usize>,
+    // crate-private: the kernels trust these invariants (ptr from first, groups of equal first)
+    pub(crate) n: usize,
+    pub(crate) first: Vec<usize>,
+    pub(crate) ptr: Vec<usize>,
     /// Row groups: `groups[g]..groups[g + 1]` are consecutive rows with the same `first`
     /// (at most [`GROUP`] of them), the DOFs of one node in a frame model. The kernels work a
     /// group at a time: its rows share every column range left of the group, so one pass over
     /// `x` (or a factor row) serves them all.
-    pub groups: Vec<usize>,
+    groups: Vec<usize>,
 }
 
 /// Most rows per group: six (a node's DOFs) keeps each row's accumulator in a register.
