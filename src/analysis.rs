@@ -635,7 +635,12 @@ mod workspace_tests {
             let mut v = Vec::new();
             for nev in [1, 4] {
                 for &p in &poses {
-                    v.extend(s.frequencies(p, nev, false).unwrap().iter().map(|f| f.to_bits()));
+                    v.extend(
+                        s.frequencies(p, nev, false)
+                            .unwrap()
+                            .iter()
+                            .map(|f| f.to_bits()),
+                    );
                 }
             }
             v

@@ -122,7 +122,10 @@ impl Topology {
                 Joint::Restrain { node, dofs } => v.extend([
                     6,
                     node,
-                    dofs.iter().enumerate().map(|(k, &d)| (d as usize) << k).sum(),
+                    dofs.iter()
+                        .enumerate()
+                        .map(|(k, &d)| (d as usize) << k)
+                        .sum(),
                 ]),
             }
         }
@@ -947,7 +950,13 @@ mod tests {
             let g = f.group("g");
             let a = f.add_node(Vector3::zeros(), g);
             let b = f.add_node(Vector3::new(0.4, 0.0, 0.0), g);
-            f.add_beam(a, b, Rect::new(0.02, 0.03), Material::default(), Vector3::y());
+            f.add_beam(
+                a,
+                b,
+                Rect::new(0.02, 0.03),
+                Material::default(),
+                Vector3::y(),
+            );
             f.joints.push(j);
             f
         };
@@ -959,7 +968,10 @@ mod tests {
             node: 0,
             dofs: [true, true, true, false, false, false],
         });
-        let (p1, p2) = (AssemblyPlan::new(&f1).unwrap(), AssemblyPlan::new(&f2).unwrap());
+        let (p1, p2) = (
+            AssemblyPlan::new(&f1).unwrap(),
+            AssemblyPlan::new(&f2).unwrap(),
+        );
         let mut ws = PlanWorkspace::default();
         let (mut k1, mut m1) = p1.pattern();
         p1.assemble_into(&f1, &mut ws, &mut k1, &mut m1).unwrap();

@@ -428,8 +428,16 @@ impl Workspace {
             self.cap = cap;
             return;
         }
-        let cap_alloc = if self.n == n { cap.max(self.cap_alloc) } else { cap };
-        let lcap = if self.n == n { lcap.max(self.lcap) } else { lcap };
+        let cap_alloc = if self.n == n {
+            cap.max(self.cap_alloc)
+        } else {
+            cap
+        };
+        let lcap = if self.n == n {
+            lcap.max(self.lcap)
+        } else {
+            lcap
+        };
         let e = sym.env.len();
         self.n = n;
         self.cap = cap;

@@ -54,7 +54,10 @@ fn mdot<const R: usize>(rows: [&[f64]; R], v: &[f64]) -> [f64; R] {
 #[inline(always)]
 fn group_rows<const R: usize>(env: &Envelope, r0: usize) -> ([usize; R], usize) {
     let base = env.ptr[r0];
-    (std::array::from_fn(|k| env.ptr[r0 + k] - base), env.first[r0])
+    (
+        std::array::from_fn(|k| env.ptr[r0 + k] - base),
+        env.first[r0],
+    )
 }
 
 #[inline(always)]
