@@ -263,17 +263,18 @@ impl Symbolic {
         })
     }
 
-    /// Cholesky of `m` on the envelope: `Err(NotPositiveDefinite)` with the (original) pivot
-    /// if `m` is not positive definite. (The frequency path checks M once per design with
-    /// this instead of at every pose; see `FastOptions::check_mass`.)
-    pub fn check_positive_definite(&self, m: &SymSparse) -> Result<(), ModalError> {
-        let mut a = vec![0.0; self.env.len()];
-        let mut d = vec![0.0; self.n];
-        self.scatter(m, &self.m_rp, &self.m_ci, &self.m_map, &mut a)?;
+    /// In-place Cholesky of the envelope values `a` of `matrix` ("K" or "M"), `1/L_ii` into
+    /// `dinv`: `Err(NotPositiveDefinite)` with the pivot in the original numbering.
+    fn cholesky(
+        &self,
+        matrix: &'static str,
+        a: &mut [f64],
+        dinv: &mut [f64],
+    ) -> Result<(), ModalError> {
         self.env
-            .cholesky(&mut a, &mut d, PIVOT_RTOL)
+            .cholesky(a, dinv, PIVOT_RTOL)
             .map_err(|i| ModalError::NotPositiveDefinite {
-                matrix: "M",
+                matrix,
                 pivot: self.perm[i],
             })
     }
@@ -642,18 +643,13 @@ impl FastSolver {
     }
 
     /// Cholesky of the M written through [`FastSolver::prepared_buffers`] (into the factor
-    /// buffer, M itself is kept): `Err(NotPositiveDefinite)` with the original pivot as in
-    /// [`Symbolic::check_positive_definite`].
+    /// buffer, M itself is kept): `Err(NotPositiveDefinite)` with the original pivot if M is
+    /// not positive definite. (The frequency path checks M once per design with this instead
+    /// of at every pose; see `FastOptions::check_mass`.)
     pub fn check_mass_prepared(&mut self) -> Result<(), ModalError> {
         let ws = &mut self.ws;
         ws.lenv.copy_from_slice(&ws.menv);
-        self.sym
-            .env
-            .cholesky(&mut ws.lenv, &mut ws.dinv, PIVOT_RTOL)
-            .map_err(|i| ModalError::NotPositiveDefinite {
-                matrix: "M",
-                pivot: self.sym.perm[i],
-            })
+        self.sym.cholesky("M", &mut ws.lenv, &mut ws.dinv)
     }
 
     fn prepared_finite(&self) -> bool {
@@ -701,18 +697,10 @@ impl FastSolver {
         ws.rng = 0x1234_5678_9abc_def0;
         ws.shift = 0.0;
         ws.lenv.copy_from_slice(&ws.kenv);
-        env.cholesky(&mut ws.lenv, &mut ws.dinv, PIVOT_RTOL)
-            .map_err(|i| ModalError::NotPositiveDefinite {
-                matrix: "K",
-                pivot: sym.perm[i],
-            })?;
+        sym.cholesky("K", &mut ws.lenv, &mut ws.dinv)?;
         if opts.check_mass {
             ws.senv.copy_from_slice(&ws.menv);
-            env.cholesky(&mut ws.senv, &mut ws.dinv2, PIVOT_RTOL)
-                .map_err(|i| ModalError::NotPositiveDefinite {
-                    matrix: "M",
-                    pivot: sym.perm[i],
-                })?;
+            sym.cholesky("M", &mut ws.senv, &mut ws.dinv2)?;
         }
 
         // start vector

@@ -428,14 +428,9 @@ mod tests {
         let mut s2 = s.clone();
         let neg = env.ldlt_inertia(&mut s2, &mut dinv).unwrap();
         // dense check with faer
-        let mut d = faer::Mat::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in env.first[i]..=i {
-                d[(i, j)] = s[env.pos(i, j).unwrap()];
-                d[(j, i)] = s[env.pos(i, j).unwrap()];
-            }
-        }
-        let ev = d.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+        let ev = to_dense(&env, &s)
+            .self_adjoint_eigenvalues(faer::Side::Lower)
+            .unwrap();
         assert_eq!(neg, ev.iter().filter(|&&v| v < 0.0).count());
         // the indefinite factor solves: (L D L^T) x = S x0
         let mut b2 = vec![0.0; n];
