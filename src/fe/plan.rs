@@ -293,8 +293,7 @@ impl Builder<'_> {
                     self.define(r0 + k, vec![]);
                 }
             }
-            Some(Joint::Bearing { axis, .. }) => {
-                unit(axis, "bearing")?;
+            Some(Joint::Bearing { .. }) => {
                 let q = self.new_coord();
                 for k in 0..3 {
                     self.define(r0 + k, vec![]);
@@ -303,8 +302,7 @@ impl Builder<'_> {
                     self.define(r0 + 3 + k, vec![(base + k, Err(q))]);
                 }
             }
-            Some(Joint::RevoluteNodes { axis, .. }) | Some(Joint::RevoluteBodies { axis, .. }) => {
-                unit(axis, "revolute")?;
+            Some(Joint::RevoluteNodes { .. }) | Some(Joint::RevoluteBodies { .. }) => {
                 let m = master.expect("master");
                 offset_translation(self, m);
                 let q = self.new_coord();
@@ -535,8 +533,8 @@ impl AssemblyPlan {
     /// of the same [`Topology`], and this frame's local element matrices.
     pub fn new(frame: &Frame) -> Result<AssemblyPlan, FeError> {
         let st = shared_structure(frame)?;
-        // the axes are checked when a structure is resolved; a cached one skips that, so
-        // check them here too (the same errors whichever frame filled the cache)
+        // the structure does not depend on the axes (see `Topology`): they are checked here,
+        // for every frame whether its structure was resolved now or cached
         for j in &frame.joints {
             match j {
                 Joint::Bearing { axis, .. } => {
@@ -573,6 +571,14 @@ impl AssemblyPlan {
         self.st.n
     }
 
+    /// `frame` has the plan's entity and joint counts.
+    fn fits(&self, frame: &Frame) -> bool {
+        frame.nodes.len() == self.st.nodes
+            && frame.bodies.len() == self.st.bodies
+            && frame.beams.len() == self.st.beams
+            && frame.joints.len() == self.st.joints
+    }
+
     /// Zero-valued K and M with the plan's pattern (upper-triangle CSR).
     pub fn pattern(&self) -> (SymSparse, SymSparse) {
         (self.st.k0.clone(), self.st.m0.clone())
@@ -588,13 +594,7 @@ impl AssemblyPlan {
         k: &mut SymSparse,
         m: &mut SymSparse,
     ) -> Result<(), FeError> {
-        if frame.nodes.len() != self.st.nodes
-            || frame.bodies.len() != self.st.bodies
-            || frame.beams.len() != self.st.beams
-            || frame.joints.len() != self.st.joints
-            || !k.same_pattern(&self.st.k0)
-            || !m.same_pattern(&self.st.m0)
-        {
+        if !self.fits(frame) || !k.same_pattern(&self.st.k0) || !m.same_pattern(&self.st.m0) {
             return Err(FeError::BadJoint(
                 "frame or matrices do not match the assembly plan".into(),
             ));
@@ -605,7 +605,8 @@ impl AssemblyPlan {
     /// The element scatter maps composed with target positions: entry `q` of the CSR pattern
     /// of K ([`AssemblyPlan::pattern`]) goes to `kout[kpos[q]]`, of M to `mout[mpos[q]]`, in
     /// target arrays of `klen` and `mlen` entries (e.g. a solver's envelope, ordered its
-    /// way); `kpos` and `mpos` must be injective. Made once per design; [`AssemblyPlan::assemble_remapped`] then writes through it.
+    /// way); `kpos` and `mpos` must be injective. Made once per design;
+    /// [`AssemblyPlan::assemble_remapped`] then writes through it.
     pub fn remap(
         &self,
         kpos: &[usize],
@@ -660,10 +661,7 @@ impl AssemblyPlan {
         mout: &mut [f64],
         remap: &Remap,
     ) -> Result<(), FeError> {
-        if frame.nodes.len() != self.st.nodes
-            || frame.bodies.len() != self.st.bodies
-            || frame.beams.len() != self.st.beams
-            || frame.joints.len() != self.st.joints
+        if !self.fits(frame)
             || !Arc::ptr_eq(&remap.st, &self.st)
             || kout.len() != remap.klen
             || mout.len() != remap.mlen
