@@ -64,7 +64,8 @@ fn combine(terms: &[(f64, &Row)]) -> Row {
     out
 }
 
-fn unit(axis: &Vector3<f64>, what: &str) -> Result<Vector3<f64>, FeError> {
+/// `axis` normalised, or an error naming the joint kind `what` if it has no direction.
+pub(super) fn unit(axis: &Vector3<f64>, what: &str) -> Result<Vector3<f64>, FeError> {
     let n = axis.norm();
     if !(n > 0.0) || !n.is_finite() {
         return Err(FeError::BadJoint(format!(
@@ -130,7 +131,8 @@ fn entity_of(frame: &Frame, idx: usize) -> Entity {
     }
 }
 
-fn position(frame: &Frame, e: Entity) -> Vector3<f64> {
+/// Where an entity sits: a node's position or a body's centre.
+pub(super) fn position(frame: &Frame, e: Entity) -> Vector3<f64> {
     match e {
         Entity::Node(i) => frame.nodes[i],
         Entity::Body(j) => frame.bodies[j].centre,

@@ -14,6 +14,7 @@ use nalgebra::{Matrix3, Vector3};
 use std::sync::{Arc, Mutex};
 
 use super::beam::{local_frame, local_mass, local_stiffness, to_global, Mat12};
+use super::constraints::{position, unit};
 use super::frame::{Entity, Frame, Joint};
 use super::FeError;
 use crate::modal::{SymSparse, TripletMode};
@@ -196,23 +197,6 @@ fn local_key(bm: &super::frame::Beam) -> [f64; 5] {
         bm.material.e,
         bm.material.g,
     ]
-}
-
-fn unit(axis: &Vector3<f64>, what: &str) -> Result<Vector3<f64>, FeError> {
-    let n = axis.norm();
-    if !(n > 0.0) || !n.is_finite() {
-        return Err(FeError::BadJoint(format!(
-            "{what}: axis {axis:?} has no direction"
-        )));
-    }
-    Ok(axis / n)
-}
-
-fn position(frame: &Frame, e: Entity) -> Vector3<f64> {
-    match e {
-        Entity::Node(i) => frame.nodes[i],
-        Entity::Body(j) => frame.bodies[j].centre,
-    }
 }
 
 /// Structural resolution state.
