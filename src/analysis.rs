@@ -283,11 +283,6 @@ pub struct PoseSession<'a> {
 }
 
 impl PoseSession<'_> {
-    /// Counters of the last modal solve (Lanczos steps, rounds, which path).
-    pub fn last_stats(&self) -> crate::modal::SolveStats {
-        self.solver.stats()
-    }
-
     /// Forget the previous pose: the next solve starts cold and gives the same bits as a
     /// fresh session.
     pub fn reset(&mut self) {

@@ -42,18 +42,37 @@ fn fast_us_per_pose(
     nev: usize,
     reps: usize,
 ) -> Result<f64, CliError> {
+    Ok(fast_sweeps_us(model, poses, nev, reps)?.0)
+}
+
+/// The measurement of [`fast_us_per_pose`]: `(median over every pose of every sweep, 25th
+/// percentile of the per-sweep medians)`. The second is the machine's undisturbed speed, for
+/// context beside the median (a shared VM has phases in which everything runs up to twice as
+/// slow).
+fn fast_sweeps_us(
+    model: &FastModel,
+    poses: &[Pose],
+    nev: usize,
+    reps: usize,
+) -> Result<(f64, f64), CliError> {
     let mut s = model.session();
     let mut t = Vec::with_capacity(reps * poses.len());
+    let mut sweeps = Vec::with_capacity(reps);
     for _ in 0..reps {
+        let mut sweep = Vec::with_capacity(poses.len());
         for &p in poses {
             s.reset();
             let t0 = Instant::now();
             let f = s.frequencies(p, nev, false).map_err(rt)?;
-            t.push(t0.elapsed().as_secs_f64() * 1e6);
+            sweep.push(t0.elapsed().as_secs_f64() * 1e6);
             std::hint::black_box(f);
         }
+        t.extend_from_slice(&sweep);
+        sweeps.push(median(&mut sweep));
     }
-    Ok(median(&mut t))
+    sweeps.sort_by(f64::total_cmp);
+    let quiet = sweeps.get(sweeps.len() / 4).copied().unwrap_or(f64::NAN);
+    Ok((median(&mut t), quiet))
 }
 
 /// Median microseconds of the phases (frame, assembly, solve) of one pose, as
@@ -75,23 +94,6 @@ fn fast_phases_us(
         }
     }
     Ok(t.map(|mut v| median(&mut v)))
-}
-
-/// The machine's undisturbed speed, for context beside the median (a shared VM has phases in
-/// which everything runs up to twice as slow): the 25th percentile of the per-sweep medians
-/// of [`fast_us_per_pose`]'s measurement.
-fn quiet_us_per_pose(
-    model: &FastModel,
-    poses: &[Pose],
-    nev: usize,
-    reps: usize,
-) -> Result<f64, CliError> {
-    let mut sweeps = Vec::with_capacity(reps);
-    for _ in 0..reps {
-        sweeps.push(fast_us_per_pose(model, poses, nev, 1)?);
-    }
-    sweeps.sort_by(f64::total_cmp);
-    Ok(sweeps[sweeps.len() / 4])
 }
 
 fn dense_us_per_pose(
@@ -208,8 +210,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     }
     const REPS_POSE: usize = 40;
     const REPS_DESIGN: usize = 60;
-    let us_fast = fast_us_per_pose(&model, &poses, nev, REPS_POSE)?;
-    let us_quiet = quiet_us_per_pose(&model, &poses, nev, REPS_POSE)?;
+    let (us_fast, us_quiet) = fast_sweeps_us(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
