@@ -493,12 +493,14 @@ pub(crate) fn star(r: f64) -> Vec<(i32, i32)> {
 }
 
 /// Picks the legend corner covering the fewest of the given points, which are
-/// in axis fractions (0..1 on both axes). `entries` sizes the legend box.
+/// in axis fractions (0..1 on both axes). `entries` sizes the legend box's height, `bw`
+/// (axis fraction, see [`legend_width`]) its width.
 pub(crate) fn pick_corner(
     points: impl Iterator<Item = (f64, f64)>,
     entries: usize,
+    bw: f64,
 ) -> SeriesLabelPosition {
-    let (bw, bh) = (0.42, (0.065 * entries.max(1) as f64 + 0.05).min(0.9));
+    let bh = (0.065 * entries.max(1) as f64 + 0.05).min(0.9);
     let boxes = [
         (SeriesLabelPosition::UpperRight, 1.0 - bw, 1.0 - bh),
         (SeriesLabelPosition::UpperLeft, 0.0, 1.0 - bh),
@@ -515,6 +517,15 @@ pub(crate) fn pick_corner(
     }
     let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
     boxes[best].0.clone()
+}
+
+/// Width of the series legend as a fraction of a plot `plot_px` wide: the longest label at
+/// the legend font (about 0.55 em a character) plus the sample line, margins and border, with
+/// a sixth to spare; at most 0.42. (On the 900-px PNGs a 12-character legend is ~130 px.)
+pub(crate) fn legend_width<'a>(labels: impl Iterator<Item = &'a str>, plot_px: u32) -> f64 {
+    let chars = labels.map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+    let px = 0.55 * LEGEND_PX * chars + 45.0;
+    (1.15 * px / plot_px.max(1) as f64).min(0.42)
 }
 
 /// Unit inside the last `[...]` of an axis label, e.g. "kg" for "total mass [kg]".

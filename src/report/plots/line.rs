@@ -7,9 +7,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    draw_centered, draw_no_data, finite_bounds, fmt_general, linear_formatter, linear_labels,
-    log_ticks, pad_log_range, pad_range, palette, pick_corner, render, text, y_area_width, Figure,
-    Paint, Result, GRID_GREY, LABEL_PX, LEGEND_PX, TICK_PX, TITLE_PX,
+    draw_centered, draw_no_data, finite_bounds, fmt_general, legend_width, linear_formatter,
+    linear_labels, log_ticks, pad_log_range, pad_range, palette, pick_corner, render, text,
+    y_area_width, Figure, Paint, Result, GRID_GREY, LABEL_PX, LEGEND_PX, TICK_PX, TITLE_PX,
 };
 
 /// How a series is drawn.
@@ -76,7 +76,7 @@ impl Paint for LinePlot {
         let yb = finite_bounds(pts().map(|p| p.1));
         let empty = xb.is_none();
 
-        let corner = legend_corner(self, xb, yb);
+        let corner = legend_corner(self, xb, yb, body.dim_in_pixel().0);
         let (x0, x1) = if self.log_x {
             pad_log_range(xb)
         } else {
@@ -133,6 +133,7 @@ pub(super) fn legend_corner(
     p: &LinePlot,
     xb: Option<(f64, f64)>,
     yb: Option<(f64, f64)>,
+    plot_px: u32,
 ) -> SeriesLabelPosition {
     let (Some((x0, x1)), Some((y0, y1))) = (xb, yb) else {
         return SeriesLabelPosition::UpperRight;
@@ -180,8 +181,9 @@ pub(super) fn legend_corner(
             }
         }
     }
-    let entries = p.series.iter().filter(|s| !s.name.is_empty()).count();
-    pick_corner(samples.into_iter(), entries)
+    let named = || p.series.iter().filter(|s| !s.name.is_empty());
+    let bw = legend_width(named().map(|s| s.name.as_str()), plot_px);
+    pick_corner(samples.into_iter(), named().count(), bw)
 }
 
 /// Splits a series into runs of usable points (gaps at unusable ones).

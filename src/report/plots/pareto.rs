@@ -232,7 +232,7 @@ impl Paint for Pareto {
             let samples = all().map(|&(x, y)| ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0)));
             chart
                 .configure_series_labels()
-                .position(pick_corner(samples, entries))
+                .position(pick_corner(samples, entries, 0.42))
                 .margin(12)
                 .legend_area_size(30)
                 .label_font(text(LEGEND_PX))

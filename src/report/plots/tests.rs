@@ -476,6 +476,109 @@ fn write_degenerate_examples() {
     .unwrap();
 }
 
+/// The optimise study's convergence (its 71 improvements over 473 evaluations, to 2
+/// decimals; the curve crosses the right part of the upper left on its way up, the study
+/// design runs flat along the bottom): the legend, two short labels, fits in the empty
+/// top-left corner. A box sized for the widest legend (0.42 of the plot) met the curve there
+/// and the picker put the legend lower right, over the flat line (checked against that
+/// version).
+#[test]
+fn legend_box_is_as_wide_as_its_labels() {
+    let rise: Vec<(f64, f64)> = vec![
+        (1.0, 80.98),
+        (4.0, 85.40),
+        (36.0, 111.83),
+        (41.0, 121.30),
+        (44.0, 122.54),
+        (48.0, 136.23),
+        (53.0, 138.39),
+        (55.0, 143.02),
+        (64.0, 143.85),
+        (66.0, 149.35),
+        (82.0, 151.87),
+        (84.0, 152.93),
+        (87.0, 156.26),
+        (92.0, 156.33),
+        (108.0, 158.97),
+        (109.0, 159.91),
+        (117.0, 164.49),
+        (118.0, 168.03),
+        (123.0, 169.53),
+        (124.0, 171.57),
+        (126.0, 171.89),
+        (142.0, 174.74),
+        (143.0, 174.76),
+        (144.0, 174.82),
+        (147.0, 175.15),
+        (150.0, 176.20),
+        (156.0, 176.87),
+        (168.0, 177.00),
+        (179.0, 178.03),
+        (181.0, 178.11),
+        (182.0, 179.65),
+        (193.0, 179.79),
+        (200.0, 181.05),
+        (206.0, 181.74),
+        (219.0, 181.87),
+        (234.0, 182.67),
+        (235.0, 182.96),
+        (238.0, 183.42),
+        (247.0, 183.42),
+        (256.0, 183.81),
+        (325.0, 183.83),
+        (336.0, 183.84),
+        (341.0, 183.85),
+        (346.0, 183.86),
+        (347.0, 183.87),
+        (348.0, 183.88),
+        (354.0, 183.88),
+        (373.0, 183.88),
+        (380.0, 183.88),
+        (387.0, 183.88),
+        (389.0, 183.89),
+        (394.0, 183.91),
+        (403.0, 183.91),
+        (404.0, 183.91),
+        (407.0, 183.92),
+        (408.0, 183.93),
+        (409.0, 183.94),
+        (410.0, 183.95),
+        (411.0, 183.96),
+        (417.0, 183.96),
+        (418.0, 183.97),
+        (419.0, 183.98),
+        (420.0, 183.99),
+        (421.0, 184.00),
+        (422.0, 184.01),
+        (423.0, 184.02),
+        (424.0, 184.03),
+        (432.0, 184.03),
+        (439.0, 184.04),
+        (443.0, 184.04),
+        (473.0, 184.04),
+    ];
+    let p = LinePlot {
+        title: "convergence".into(),
+        x_label: "model evaluations".into(),
+        y_label: "best feasible F [Hz]".into(),
+        series: vec![
+            series("trust_region", SeriesKind::Step, rise),
+            series(
+                "study design",
+                SeriesKind::Line,
+                vec![(1.0, 80.98), (473.0, 80.98)],
+            ),
+        ],
+        log_x: false,
+        log_y: false,
+    };
+    let corner = line::legend_corner(&p, Some((1.0, 473.0)), Some((80.98, 184.04)), 790);
+    assert!(
+        matches!(corner, SeriesLabelPosition::UpperLeft),
+        "legend at {corner:?}"
+    );
+}
+
 /// A run's convergence with the study design as a flat two-point line along the bottom: the
 /// legend must go in neither lower corner, where that line runs (it went lower right when
 /// each segment was sampled at four points only: checked against that version).
@@ -538,7 +641,7 @@ fn legend_avoids_a_long_flat_two_point_line() {
         log_y: false,
     };
     // the data bounds, as `LinePlot::paint` passes them
-    let corner = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)));
+    let corner = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)), 790);
     assert!(
         !matches!(
             corner,
