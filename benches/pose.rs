@@ -36,10 +36,7 @@ fn bench(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("design_49_poses");
     for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = kedopt::threads::pool_builder(threads).build().unwrap();
         g.bench_function(format!("fast_nev1_threads_{threads}"), |b| {
             b.iter(|| {
                 pool.install(|| {

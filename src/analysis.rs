@@ -458,13 +458,43 @@ pub fn workspace_frequencies(
     // Spinning helpers only for a design evaluated alone: when designs run in parallel the
     // other workers are busy with those, and a spinner would only hold one of them up.
     let _active = Active::enter();
+    STARTED.fetch_add(1, Ordering::Release);
     let alone = ACTIVE.load(Ordering::Relaxed) == 1;
-    let ready = (parallel && alone && rayon::current_num_threads() > 1).then(wake_helpers);
+    let helpers = parallel && alone && rayon::current_num_threads() > 1;
+    let ready = helpers.then(wake_helpers);
     let model = FastModel::new(design, mesh);
     if let Some(r) = ready {
         r.store(true, Ordering::Release);
     }
-    model_frequencies(&model?, poses, nev, parallel, WARM_CHAIN)
+    let out = model_frequencies(&model?, poses, nev, parallel, WARM_CHAIN);
+    if helpers {
+        linger_helpers();
+    }
+    out
+}
+
+/// Designs started by [`workspace_frequencies`] (all threads): ends [`linger_helpers`].
+static STARTED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Longest a helper lingers after a design ([`linger_helpers`]).
+const LINGER: std::time::Duration = std::time::Duration::from_millis(1);
+
+/// Keep the pool's other workers spinning after a design until the next one starts (or
+/// [`LINGER`] passes): a worker that went to sleep costs the next design's caller about 12 us
+/// to wake (a system call and an interrupt to the idle vCPU) and slows its setup by about 7 us
+/// more. Between the optimiser's designs the gap is 0.2-0.8 ms (p10-p90, trust region on the
+/// optimise study).
+fn linger_helpers() {
+    use std::sync::atomic::Ordering;
+    let epoch = STARTED.load(Ordering::Acquire);
+    for _ in 1..rayon::current_num_threads() {
+        rayon::spawn(move || {
+            let t = std::time::Instant::now();
+            while STARTED.load(Ordering::Acquire) == epoch && t.elapsed() < LINGER {
+                std::hint::spin_loop();
+            }
+        });
+    }
 }
 
 /// Designs being evaluated by [`workspace_frequencies`] right now (all threads).
@@ -525,10 +555,19 @@ pub fn model_frequencies(
     let threads = rayon::current_num_threads();
     let chunks: Vec<Vec<Vec<f64>>> = if parallel && threads > 1 && poses.len() > chain {
         let work: Vec<&[Pose]> = poses.chunks(chain).collect();
-        let slots = shared_loop(threads, work.len(), |s: &mut Option<PoseSession>, i| {
-            run(s.get_or_insert_with(|| model.session()), work[i])
+        let order = costly_first(&work);
+        let slots = shared_loop(threads, work.len(), |s: &mut Option<PoseSession>, k| {
+            run(s.get_or_insert_with(|| model.session()), work[order[k]])
         });
-        slots.into_iter().collect::<Result<_, _>>()?
+        let mut chunks: Vec<Option<Result<Vec<Vec<f64>>, AnalysisError>>> =
+            (0..work.len()).map(|_| None).collect();
+        for (k, r) in slots.into_iter().enumerate() {
+            chunks[order[k]] = Some(r);
+        }
+        chunks
+            .into_iter()
+            .map(|c| c.expect("every chain ran"))
+            .collect::<Result<_, _>>()?
     } else {
         let mut s = model.session();
         poses
@@ -537,6 +576,22 @@ pub fn model_frequencies(
             .collect::<Result<_, _>>()?
     };
     Ok(chunks.into_iter().flatten().collect())
+}
+
+/// The chains in the order the threads take them: largest tilt first. The poses far from
+/// home are the ones whose home-pose shift fails (they factor twice: 70 us instead of 47 us
+/// on the paper's grid, all 14 of them at tilts of 0.38 rad or more), and the last items
+/// taken decide how long one thread waits for the other: ending on the cheap poses near
+/// home halves that wait. Ties keep the pose order, so the order is fixed by the poses.
+fn costly_first(chains: &[&[Pose]]) -> Vec<usize> {
+    let tilt = |c: &[Pose]| {
+        c.iter()
+            .map(|p| p.theta1 * p.theta1 + p.theta2 * p.theta2)
+            .fold(0.0f64, f64::max)
+    };
+    let mut order: Vec<usize> = (0..chains.len()).collect();
+    order.sort_by(|&a, &b| tilt(chains[b]).total_cmp(&tilt(chains[a])));
+    order
 }
 
 /// `f(state, i)` for `i in 0..n` on the calling thread and `threads - 1` helpers of the
@@ -648,6 +703,32 @@ mod workspace_tests {
             s.solve(Pose::new(0.2, 0.1), 10, false).unwrap();
         }
         assert_eq!(run(&model), fresh);
+    }
+
+    /// The parallel loop takes the default grid's chains largest tilt first (a permutation,
+    /// ties in pose order), so it ends on the poses at and around home; a chain's tilt is its
+    /// largest pose's.
+    #[test]
+    fn costly_first_orders_by_tilt_and_keeps_ties_in_pose_order() {
+        let samples = Workspace::default_cone().samples().unwrap();
+        let poses: Vec<Pose> = samples.iter().map(|s| s.pose).collect();
+        let t2 = |p: &Pose| p.theta1 * p.theta1 + p.theta2 * p.theta2;
+        let chains: Vec<&[Pose]> = poses.chunks(1).collect();
+        let order = costly_first(&chains);
+        let mut seen = order.clone();
+        seen.sort();
+        assert_eq!(seen, (0..poses.len()).collect::<Vec<_>>());
+        for w in order.windows(2) {
+            let (a, b) = (t2(&poses[w[0]]), t2(&poses[w[1]]));
+            assert!(a > b || (a == b && w[0] < w[1]), "{w:?}");
+        }
+        assert_eq!(poses[*order.last().unwrap()], Pose::HOME);
+        let pairs: Vec<&[Pose]> = poses.chunks(2).collect();
+        let order = costly_first(&pairs);
+        let worst = |c: &[Pose]| c.iter().map(t2).fold(0.0, f64::max);
+        for w in order.windows(2) {
+            assert!(worst(pairs[w[0]]) >= worst(pairs[w[1]]));
+        }
     }
 
     /// The shared-counter loop: every index exactly once, results in index order, per-thread

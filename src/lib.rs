@@ -11,3 +11,4 @@ pub mod modal;
 pub mod optim;
 pub mod report;
 pub mod study;
+pub mod threads;

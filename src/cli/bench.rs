@@ -120,8 +120,9 @@ fn dense_us_per_pose(
 /// pools alternate in blocks of [`BLOCK`] runs so that both see the same load on a shared
 /// machine: `(median 1 thread, median 2 threads, median over blocks of the ratio of the
 /// blocks' medians, share of the 2-thread runs taking at least 0.9 of their block's 1-thread
-/// median)`. The last counts designs whose helper thread hardly took part: on a shared VM an
-/// idle vCPU can take milliseconds to wake.
+/// median)`. The last counts designs whose helper thread hardly took part (before the pools'
+/// workers were pinned to their own CPUs, [`crate::threads`], a woken helper often landed on
+/// the caller's CPU and shared it for a millisecond or two).
 fn ms_per_design(
     study: &Study,
     mesh: usize,
@@ -130,12 +131,7 @@ fn ms_per_design(
     reps: usize,
 ) -> Result<(f64, f64, f64, f64), CliError> {
     const BLOCK: usize = 6;
-    let pool = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(rt)
-    };
+    let pool = |threads| crate::threads::pool_builder(threads).build().map_err(rt);
     let (p1, p2) = (pool(1)?, pool(2)?);
     let block = |pool: &rayon::ThreadPool, n: usize| -> Result<Vec<f64>, CliError> {
         pool.install(|| {
@@ -209,7 +205,8 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         }
     }
     const REPS_POSE: usize = 40;
-    const REPS_DESIGN: usize = 60;
+    // 20 blocks of 6: the ratio's median over blocks moved by up to 0.05 between runs at 10
+    const REPS_DESIGN: usize = 120;
     let (us_fast, us_quiet) = fast_sweeps_us(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
@@ -460,7 +457,7 @@ fn markdown(
         f(&j["speedup_2_threads"])
     );
     s += &format!(
-        "| 2-thread runs no faster than 0.9 of the 1-thread median (the second worker woke too late to help), nev 4 / nev 1 | {:.0} % / {:.0} % | |\n",
+        "| 2-thread runs no faster than 0.9 of the 1-thread median (the second worker hardly helped), nev 4 / nev 1 | {:.0} % / {:.0} % | |\n",
         100.0 * f(&j["two_thread_runs_without_speedup"]),
         100.0 * f(&j["two_thread_runs_without_speedup_nev1"])
     );
@@ -530,13 +527,13 @@ fn markdown(
            model (local element matrices, M check, the home-pose shift solve; the assembly \
            plan's structure and the RCM/envelope analysis are shared by every design of the \
            topology) plus all poses, in a rayon pool of 1 or 2 threads (with 2, the poses on a \
-           shared counter), the timed loop running on a pool worker as `kedopt`'s commands do; the \
-           two pools alternate in blocks of 6 runs so that both see the same load; medians of \
-           {} runs each (20 for the grid table); the speedup is the median over blocks of the \
-           ratio of the blocks' medians. On a shared VM an idle vCPU can take milliseconds \
-           to wake: a 2-thread design whose helper starts that late runs at 1-thread speed (the \
-           headline table gives the share of such runs; the grid table's rows, 20 runs each, \
-           can fall in such a phase).\n\
+           shared counter, the poses far from home first), the timed loop running on a pool \
+           worker as `kedopt`'s commands do; the 2-thread pool's workers pinned one to each \
+           CPU (`KEDOPT_PIN=0` turns that off): unpinned, a helper woken after an idle spell \
+           was often placed on the caller's CPU, and 24-70 % of the 2-thread designs ran no \
+           faster than one thread. The two pools alternate in blocks of 6 runs so that both \
+           see the same load; medians of {} runs each (20 for the grid table); the speedup is \
+           the median over blocks of the ratio of the blocks' medians.\n\
          - Mesh table: the fast path over all poses (fewer sweeps at mesh 4, 8); the dense \
            oracle over all poses at mesh 1, 2 and the first five at mesh 4, 8, one sweep.\n",
         j["machine"]["nproc"],

@@ -126,9 +126,10 @@ impl CliError {
 /// starts at once on this thread and wakes only the other workers. On this 2-core VM a
 /// 49-pose design's median time with 2 threads fell from 3.3 ms to 2.2 ms. (`bench` builds its
 /// own pools and is not run this way: a waiting worker of an outer pool competes for the
-/// cores.)
+/// cores.) The workers are pinned one per CPU when they take the whole machine
+/// ([`crate::threads`]).
 fn on_pool_worker<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-    match rayon::ThreadPoolBuilder::new().stack_size(8 << 20).build() {
+    match crate::threads::pool_builder(0).stack_size(8 << 20).build() {
         Ok(pool) => pool.install(f),
         Err(_) => f(),
     }

@@ -1,0 +1,125 @@
+//! Rayon pools whose workers are pinned one to each CPU when the pool takes the whole machine.
+//!
+//! Why: on the 2-vCPU KVM guests this tool is developed and tested on, a worker woken after an
+//! idle spell was placed on the *waking* thread's CPU in most wake-ups (the scheduler's
+//! idle-CPU search passed over the halted vCPU), and the two threads then shared one CPU for
+//! 1-2 ms until the load balancer moved one. A 49-pose design (about 2.9 ms on one thread)
+//! then took as long on two threads as on one. Measured with a C reproducer (futex wake after
+//! 10 ms of idleness, 1.4 ms of work a side): 70 % of the wakees ran on the waker's CPU and a
+//! burst took 3.3 ms instead of 1.25 ms; with each thread pinned to its own CPU, 0 % and 1.35 ms.
+//! In `kedopt bench`'s alternating 1-/2-thread blocks the share of 2-thread designs that were
+//! no faster than one thread fell from 24-70 % to 0-1 %.
+//!
+//! Pinning is skipped when the pool has fewer workers than the process may use CPUs (other
+//! work could then not move off a pinned worker's CPU), on systems other than Linux, and when
+//! `KEDOPT_PIN=0` is set in the environment.
+
+/// The environment variable that turns pinning off (`KEDOPT_PIN=0`).
+pub const PIN_ENV: &str = "KEDOPT_PIN";
+
+/// A pool builder with `threads` workers (0: rayon's default, `RAYON_NUM_THREADS` or the CPU
+/// count), pinned to the process's CPUs in order when their count equals the CPU count.
+pub fn pool_builder(threads: usize) -> rayon::ThreadPoolBuilder {
+    let b = rayon::ThreadPoolBuilder::new().num_threads(threads);
+    let n = if threads == 0 {
+        default_threads()
+    } else {
+        threads
+    };
+    match pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref()) {
+        Some(cpus) => b.start_handler(move |i| {
+            // A refused pin leaves the worker where the scheduler puts it: slower, still right.
+            let _ = pin_current_thread(cpus[i]);
+        }),
+        None => b,
+    }
+}
+
+/// Rayon's default worker count: `RAYON_NUM_THREADS` when set and positive, else the
+/// available parallelism.
+fn default_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
+/// The CPU of each worker, or `None` for no pinning (see the module docs).
+fn pin_plan(workers: usize, allowed: &[usize], env: Option<&str>) -> Option<Vec<usize>> {
+    let off = env.is_some_and(|v| v.trim() == "0");
+    (!off && workers > 1 && workers == allowed.len()).then(|| allowed.to_vec())
+}
+
+/// The CPUs this process may run on (empty when unknown).
+#[cfg(target_os = "linux")]
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most its size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+pub fn allowed_cpus() -> Vec<usize> {
+    Vec::new()
+}
+
+/// Pin the calling thread to `cpu`; false if the system refused.
+#[cfg(target_os = "linux")]
+fn pin_current_thread(cpu: usize) -> bool {
+    // SAFETY: as above; sched_setaffinity only reads the set.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn pin_current_thread(_cpu: usize) -> bool {
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pins_only_a_pool_that_takes_every_cpu() {
+        assert_eq!(pin_plan(2, &[0, 1], None), Some(vec![0, 1]));
+        assert_eq!(pin_plan(2, &[3, 5], Some("1")), Some(vec![3, 5]));
+        assert_eq!(pin_plan(2, &[0, 1], Some("0")), None);
+        assert_eq!(pin_plan(2, &[0, 1, 2, 3], None), None);
+        assert_eq!(pin_plan(1, &[0], None), None);
+        assert_eq!(pin_plan(3, &[0, 1], None), None);
+        assert_eq!(pin_plan(2, &[], None), None);
+    }
+
+    /// On Linux a pinned pool's workers run on distinct CPUs of the allowed set.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn pinned_workers_report_their_own_cpu() {
+        let allowed = allowed_cpus();
+        if allowed.len() < 2 || std::env::var(PIN_ENV).is_ok_and(|v| v.trim() == "0") {
+            return;
+        }
+        let pool = pool_builder(allowed.len()).build().unwrap();
+        let seen: Vec<Vec<usize>> = pool.broadcast(|ctx| {
+            // SAFETY: sched_getcpu has no preconditions.
+            let now = unsafe { libc::sched_getcpu() } as usize;
+            let mine = allowed_cpus();
+            assert_eq!(mine, vec![allowed[ctx.index()]]);
+            vec![ctx.index(), now]
+        });
+        for v in &seen {
+            assert_eq!(v[1], allowed[v[0]], "worker {} runs on CPU {}", v[0], v[1]);
+        }
+    }
+}
