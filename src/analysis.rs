@@ -139,6 +139,28 @@ fn shift_for(home: &[f64], nev: usize) -> Option<f64> {
     (b > 1.05 * a).then(|| 0.5 * (a + b))
 }
 
+/// Shifted factorizations a pose may try before the unshifted solve.
+const SHIFT_TRIES: usize = 3;
+
+/// Factor between successive shifts of a pose ([`next_shift`]). On the paper's grid the 14
+/// poses at tilts of 0.38 rad and more have lambda_4 above the home gap's shift (their
+/// lowest modes rise and cross); the home gap above mode 5 (1.56e6, 2.5x the first shift)
+/// was accepted but its Lanczos is slow there: 70 us a pose against 47 us at the other poses.
+/// Steps of 1.1 to 1.3 took them to 58 us; 1.05 fell short of lambda_4 at some, and 1.15
+/// landed so close to an eigenvalue at the two 0.52 rad poses of w_x that Lanczos did not
+/// converge in one round (hence the step after a refusal of that kind).
+const SHIFT_STEP: f64 = 1.2;
+
+/// The next shift after `sigma`: higher by [`SHIFT_STEP`] when `up` (the inertia showed fewer
+/// than the wanted eigenvalues below it), lower otherwise.
+fn next_shift(sigma: f64, up: bool) -> f64 {
+    if up {
+        sigma * SHIFT_STEP
+    } else {
+        sigma / SHIFT_STEP
+    }
+}
+
 /// Symbolic analyses (RCM ordering, envelope, scatter maps) by sparsity pattern. Every design
 /// of the mechanism at one mesh has the same reduced pattern, so an optimisation analyses it
 /// once instead of once per design (about 0.2 ms of the 0.45 ms per-design setup); the
@@ -368,22 +390,36 @@ impl PoseSession<'_> {
     /// The modal part of [`PoseSession::frequency_values`] on the K and M written by
     /// [`PoseSession::assemble_prepared`] (into `self.out`).
     fn solve_values(&mut self, nev: usize) -> Result<(), AnalysisError> {
-        // The home pose's gap above mode nev, then the next one (when lambda_nev has risen
-        // past the first shift at this pose, the second still has nev to nev + 2 below it).
-        for sigma in [
-            shift_for(&self.model.home, nev),
-            shift_for(&self.model.home, nev + 1),
-        ]
-        .into_iter()
-        .flatten()
-        {
+        // The home pose's gap above mode nev; where its inertia shows too few or too many
+        // eigenvalues below it, shifts stepped from it the way the count says; where it is
+        // refused otherwise (a pivot too small, no convergence), the home gap above mode
+        // nev + 1. The shifts depend on the design and the pose alone.
+        let home = &self.model.home;
+        let mut sigma = shift_for(home, nev);
+        let mut tries = 0;
+        // the direction of the steps so far (true: up)
+        let mut up: Option<bool> = None;
+        while let Some(s) = sigma {
             if self
                 .solver
-                .solve_values_shifted_prepared(nev, sigma, &mut self.out)?
+                .solve_values_shifted_prepared(nev, s, &mut self.out)?
             {
                 return Ok(());
             }
             self.solver.reset_history();
+            tries += 1;
+            if tries >= SHIFT_TRIES {
+                break;
+            }
+            sigma = match (self.solver.shift_count_miss(), up) {
+                (Some(c), _) => {
+                    up = Some(c < nev);
+                    Some(next_shift(s, c < nev))
+                }
+                // a stepped shift too close to an eigenvalue: one more step the same way
+                (None, Some(u)) => Some(next_shift(s, u)),
+                (None, None) => shift_for(home, nev + 1),
+            };
         }
         self.solver.options_mut().values_only = true;
         self.solver.solve_prepared_into(nev, &mut self.out)?;
@@ -767,6 +803,43 @@ mod workspace_tests {
                 })
             }));
             assert!(r.is_err(), "{threads} threads");
+        }
+    }
+
+    /// Shift policy on the paper's design and grid, nev 1 and 4: every pose is solved on a
+    /// shifted factorization, at the home gap's shift or one [`SHIFT_STEP`] from it (the 14
+    /// large-tilt poses at nev 4 went to the home gap above mode 5, 2.5x higher, and took 70
+    /// instead of 58 us), and agrees with the dense oracle to 1e-9.
+    #[test]
+    fn every_default_pose_solves_within_one_shift_step() {
+        let samples = Workspace::default_cone().samples().unwrap();
+        let d = Design::default();
+        let model = FastModel::new(&d, 1).unwrap();
+        let mut s = model.session();
+        for nev in [1, 4] {
+            let s1 = shift_for(&model.home, nev).unwrap();
+            let mut stepped = 0;
+            for smp in &samples {
+                let f = s.frequencies(smp.pose, nev, false).unwrap();
+                let st = s.solver.stats();
+                assert!(st.shifted, "{:?} nev {nev}", smp.pose);
+                let r = st.shift / s1;
+                let one_step =
+                    (r - SHIFT_STEP).abs() < 1e-12 || (r - 1.0 / SHIFT_STEP).abs() < 1e-12;
+                assert!(
+                    r == 1.0 || one_step,
+                    "{:?} nev {nev}: shift {r} x the first",
+                    smp.pose
+                );
+                stepped += usize::from(r != 1.0);
+                let dense = pose_frequencies_dense(&d, smp.pose, 1, nev).unwrap();
+                for (a, b) in f.iter().zip(&dense) {
+                    assert!(((a - b) / b).abs() < 1e-9, "{:?}: {a} vs {b}", smp.pose);
+                }
+            }
+            if nev == 4 {
+                assert_eq!(stepped, 14);
+            }
         }
     }
 

@@ -76,6 +76,8 @@ pub struct SolveStats {
     pub values_only: bool,
     /// ... of the shifted operator ([`FastSolver::solve_values_shifted_into`]).
     pub shifted: bool,
+    /// That operator's shift sigma (0 when not shifted).
+    pub shift: f64,
 }
 
 /// Pattern-dependent data: ordering, envelope, scatter maps. Computed once per
@@ -505,6 +507,8 @@ pub struct FastSolver {
     ws: Workspace,
     opts: FastOptions,
     stats: SolveStats,
+    /// The inertia count of the last shifted solve when that count was why it was refused.
+    shift_miss: Option<usize>,
 }
 
 impl FastSolver {
@@ -532,6 +536,7 @@ impl FastSolver {
             ws: Workspace::default(),
             opts,
             stats: SolveStats::default(),
+            shift_miss: None,
         }
     }
     /// [`FastSolver::from_shared`] with buffers of an earlier solver
@@ -549,6 +554,7 @@ impl FastSolver {
             ws,
             opts,
             stats: SolveStats::default(),
+            shift_miss: None,
         }
     }
     /// The solver's buffers, for [`FastSolver::from_shared_with`].
@@ -943,9 +949,18 @@ impl FastSolver {
         Ok(self.shifted_loaded(nev, sigma, out))
     }
 
+    /// Why the last [`FastSolver::solve_values_shifted_into`] (or `_prepared`) returned
+    /// `false`, when it was the count: the number of eigenvalues the inertia showed below its
+    /// shift (outside `nev..=nev + SHIFT_EXTRA`). `None` after an accepted solve or one
+    /// refused for a small pivot, element growth or no convergence.
+    pub fn shift_count_miss(&self) -> Option<usize> {
+        self.shift_miss
+    }
+
     fn shifted_loaded(&mut self, nev: usize, sigma: f64, out: &mut FastEigen) -> bool {
         let n = self.sym.n;
         self.stats = SolveStats::default();
+        self.shift_miss = None;
         let mut opts = self.opts.clone();
         opts.values_only = true;
         let sym = &self.sym;
@@ -967,6 +982,10 @@ impl FastSolver {
                 if neg >= nev && neg <= nev + SHIFT_EXTRA && neg < n && growth <= SHIFT_GROWTH =>
             {
                 neg
+            }
+            Ok(neg) if growth <= SHIFT_GROWTH && (neg < nev || neg > nev + SHIFT_EXTRA) => {
+                self.shift_miss = Some(neg);
+                return false;
             }
             _ => return false,
         };
@@ -995,6 +1014,7 @@ impl FastSolver {
         }
         self.stats.values_only = true;
         self.stats.shifted = true;
+        self.stats.shift = sigma;
         ws.hint = self.stats.lanczos_steps.max(1);
         true
     }
