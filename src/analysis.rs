@@ -669,14 +669,33 @@ where
             let _ = slots[i].set(f(&mut state, i));
         }
     };
+    // helpers that have started / returned: the caller waits for the started ones to return
+    // by spinning, since rayon's own wait at the end of the scope can put it to sleep, and
+    // being woken cost it ~12 us of a 1.5 ms design (now ~6)
+    let started = AtomicUsize::new(0);
+    let exited = AtomicUsize::new(0);
+    /// Counts a helper as returned even if an item panics.
+    struct Exit<'a>(&'a AtomicUsize);
+    impl Drop for Exit<'_> {
+        fn drop(&mut self) {
+            self.0.fetch_add(1, Ordering::Release);
+        }
+    }
     rayon::scope(|sc| {
         for _ in 1..threads.min(n) {
-            sc.spawn(|_| work());
+            sc.spawn(|_| {
+                started.fetch_add(1, Ordering::AcqRel);
+                let _e = Exit(&exited);
+                work()
+            });
         }
         work();
-        // every item is taken: wait for the ones still running elsewhere
+        // every item is taken: wait for the ones still running elsewhere, then for their
+        // helpers to return (a helper that has not started by then is run by the scope)
         let mut spins = 0u32;
-        while done.load(Ordering::Acquire) < n {
+        while done.load(Ordering::Acquire) < n
+            || exited.load(Ordering::Acquire) < started.load(Ordering::Acquire)
+        {
             std::hint::spin_loop();
             spins += 1;
             if spins.is_multiple_of(4096) {
