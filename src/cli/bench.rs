@@ -469,8 +469,10 @@ fn markdown(
     s += &format!(
         "Where one pose's time goes (medians of each phase, nev 4): frame at the pose {:.1} us, \
          assembly and joint elimination {:.1} us, modal solve (one envelope LDLt of \
-         K - sigma M at the design's home-pose shift and Lanczos, or Cholesky of K, Lanczos \
-         and the Sturm check where the shift's inertia disagrees) {:.1} us.\n\n",
+         K - sigma M at the design's home-pose shift and Lanczos; where the shift's inertia \
+         shows too few or too many eigenvalues below it, one more LDLt at a shift 1.2x higher \
+         or lower, 14 of the 49 poses here; Cholesky of K, Lanczos and the Sturm check after \
+         three refused shifts) {:.1} us.\n\n",
         f(&ph["frame"]),
         f(&ph["assembly"]),
         f(&ph["solve"])
@@ -519,7 +521,8 @@ fn markdown(
            envelope LDLt of K - sigma M with sigma between the home pose's lambda_nev and \
            lambda_nev+1, its inertia as the count check, shift-invert Lanczos, eigenvalues \
            from the tridiagonal with a gap-based error bound below 1e-13; where the inertia \
-           disagrees, Cholesky of K, Lanczos and a Sturm check; the full Ritz-vector solve \
+           disagrees, shifts stepped 1.2x the way it says, up to three; then Cholesky of K, \
+           Lanczos and a Sturm check; the full Ritz-vector solve \
            as the last fallback), cold start, one thread; median over {} sweeps of all \
            workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
            self-adjoint eigen (`pose_modes`), median over 3 sweeps.\n\

@@ -1276,6 +1276,19 @@ fn lanczos_round(
             if done {
                 return Ok(RoundOut { m, converged: true });
             }
+            if opts.values_only
+                && nlock == 0
+                && ws.shift > 0.0
+                && beyond_rounding(ws, m, want_new, opts.tol)
+            {
+                // the shift sits so close to an eigenvalue that the values far below it can
+                // never pass the test: stop now (the caller tries another shift) instead of
+                // checking at every step up to the Krylov limit (~250 us a pose)
+                return Ok(RoundOut {
+                    m,
+                    converged: false,
+                });
+            }
             next_check = m + 1;
         }
         j += 1;
@@ -1329,6 +1342,27 @@ fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: 
         }
     }
     true
+}
+
+/// A wanted Ritz pair has converged as far as its residual goes (`r_i <= tol_r theta_i`, as
+/// in [`converged_values`]) but the shifted operator's rounding floor `SHIFT_ROUNDING eps
+/// max|theta|` already exceeds the error allowed it (`VALUES_RTOL lambda theta^2`): the floor
+/// only grows with the Krylov dimension, so that value cannot pass. Call right after
+/// `converged_values` (it leaves the Ritz values in `ws.td`, their order in `ws.idx` and
+/// bottom components in `ws.zrow`). Pairs still far from converged are not judged: their
+/// Ritz values can be far below the eigenvalue they approach.
+fn beyond_rounding(ws: &Workspace, m: usize, want: usize, tol: f64) -> bool {
+    let sigma = ws.shift;
+    let bl = ws.beta[m - 1];
+    let tol_r = tol.max(VALUES_RES_FLOOR);
+    let anorm = ws.td[..m].iter().fold(0.0f64, |a, t| a.max(t.abs()));
+    let floor = SHIFT_ROUNDING * f64::EPSILON * anorm;
+    ws.idx[..want.min(m)].iter().any(|&i| {
+        let th = ws.td[i];
+        let ri = (bl * ws.zrow[i]).abs();
+        let lam = lambda_of(th, sigma);
+        th > 0.0 && lam > 0.0 && ri <= tol_r * th && floor > VALUES_RTOL * lam * th * th
+    })
 }
 
 /// Eigenvalue of (K, M) from a Ritz value `theta` of the operator: `1/theta` for `K^-1 M`,
@@ -2170,6 +2204,45 @@ mod tests {
         assert!(
             taken * 3 >= cases * 2,
             "shifted solve taken {taken} of {cases}"
+        );
+    }
+
+    /// A shift just above lambda_nev (1e-4 of the gap): the lowest values cannot be resolved
+    /// below the operator's rounding floor, and the solve must decline within a few steps of
+    /// its first convergence check, once the pairs have converged as far as their residuals
+    /// go (`beyond_rounding`), instead of checking at every step up to the Krylov limit (26
+    /// or more); where it does not decline it agrees with the oracle. On the paper's
+    /// 13 x 13 grid six poses met this case and took 340 us each instead of ~100.
+    #[test]
+    fn shift_next_to_an_eigenvalue_declines_early() {
+        let mut early = 0;
+        for seed in 0..25u64 {
+            let (k, m) = random_frame(seed, 22, 3, 1).assemble();
+            let d = dense_eigen(&k.to_dense(), &m.to_dense(), 10).unwrap();
+            let l = &d.values;
+            for nev in [2, 4] {
+                let mut s = FastSolver::new(&k, &m).unwrap();
+                let mut out = FastEigen::empty();
+                let sg = l[nev - 1] + 1e-4 * (l[nev] - l[nev - 1]);
+                if s.solve_values_shifted_into(&k, &m, nev, sg, &mut out)
+                    .unwrap()
+                {
+                    check_values(&k, &m, &out, nev, 1e-9)
+                        .unwrap_or_else(|e| panic!("seed {seed} nev {nev}: {e}"));
+                } else if s.shift_count_miss().is_none() && s.stats().lanczos_steps > 0 {
+                    let steps = s.stats().lanczos_steps;
+                    let first_check = nev + 6;
+                    assert!(
+                        steps <= first_check + 8,
+                        "seed {seed} nev {nev}: {steps} steps before declining"
+                    );
+                    early += 1;
+                }
+            }
+        }
+        assert!(
+            early >= 5,
+            "only {early} cases declined after Lanczos steps"
         );
     }
 
