@@ -192,6 +192,19 @@ impl FastModel {
         Self::with_options(design, mesh, Self::default_options())
     }
 
+    /// [`FastModel::new`] for solves of up to `nev` modes: the home-pose solve then finds
+    /// only the `nev + 1` eigenvalues the shifts need (at most [`SHIFT_HINTS`]); for the
+    /// optimiser's first mode 2 instead of 6, 10 Lanczos steps instead of 14. A session asked
+    /// for more modes than that solves without a shift.
+    pub fn for_modes(design: &Design, mesh: usize, nev: usize) -> Result<FastModel, AnalysisError> {
+        Self::build_with(
+            design,
+            mesh,
+            Self::default_options(),
+            (nev + 1).min(SHIFT_HINTS),
+        )
+    }
+
     /// Options of the frequency path: no inverse-iteration polish of the vectors (the
     /// eigenvalues come from the Rayleigh-Ritz step and already agree with the oracle to
     /// 1e-9; the polish only sharpens vectors), and a looser sanity gate on the true residual,
@@ -209,6 +222,16 @@ impl FastModel {
         design: &Design,
         mesh: usize,
         opts: FastOptions,
+    ) -> Result<FastModel, AnalysisError> {
+        Self::build_with(design, mesh, opts, SHIFT_HINTS)
+    }
+
+    /// The model with `hints` home-pose eigenvalues for the shifts.
+    fn build_with(
+        design: &Design,
+        mesh: usize,
+        opts: FastOptions,
+        hints: usize,
     ) -> Result<FastModel, AnalysisError> {
         let mech = build(design, Pose::HOME, mesh)?;
         let plan = AssemblyPlan::new(&mech.frame)?;
@@ -234,7 +257,7 @@ impl FastModel {
         };
         // One home-pose solve per design, deterministic, so every thread's poses use the
         // same shifts; M is checked on the same assembly.
-        let nh = SHIFT_HINTS.min(model.n().saturating_sub(1));
+        let nh = hints.min(model.n().saturating_sub(1));
         let mut s = model.session();
         s.assemble_prepared(&mech.frame, nh.max(1))?;
         if check_mass {
@@ -392,8 +415,8 @@ impl PoseSession<'_> {
     fn solve_values(&mut self, nev: usize) -> Result<(), AnalysisError> {
         // The home pose's gap above mode nev; where its inertia shows too few or too many
         // eigenvalues below it, shifts stepped from it the way the count says; where it is
-        // refused otherwise (a pivot too small, no convergence), the home gap above mode
-        // nev + 1. The shifts depend on the design and the pose alone.
+        // refused otherwise (a pivot too small, no convergence), a step up. The shifts
+        // depend on the design and the pose alone.
         let home = &self.model.home;
         let mut sigma = shift_for(home, nev);
         let mut tries = 0;
@@ -416,9 +439,9 @@ impl PoseSession<'_> {
                     up = Some(c < nev);
                     Some(next_shift(s, c < nev))
                 }
-                // a stepped shift too close to an eigenvalue: one more step the same way
-                (None, Some(u)) => Some(next_shift(s, u)),
-                (None, None) => shift_for(home, nev + 1),
+                // a shift too close to an eigenvalue (or a cluster that did not converge in
+                // one round): one more step, the same way as before or up
+                (None, u) => Some(next_shift(s, u.unwrap_or(true))),
             };
         }
         self.solver.options_mut().values_only = true;
@@ -462,7 +485,7 @@ pub fn pose_frequencies(
     nev: usize,
 ) -> Result<Vec<f64>, AnalysisError> {
     init_threads();
-    FastModel::new(design, mesh)?
+    FastModel::for_modes(design, mesh, nev)?
         .session()
         .frequencies(pose, nev, false)
 }
@@ -498,7 +521,7 @@ pub fn workspace_frequencies(
     let alone = ACTIVE.load(Ordering::Relaxed) == 1;
     let helpers = parallel && alone && rayon::current_num_threads() > 1;
     let ready = helpers.then(wake_helpers);
-    let model = FastModel::new(design, mesh);
+    let model = FastModel::for_modes(design, mesh, nev);
     if let Some(r) = ready {
         r.store(true, Ordering::Release);
     }
