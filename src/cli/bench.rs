@@ -207,6 +207,8 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
     const REPS_POSE: usize = 40;
     // 20 blocks of 6: the ratio's median over blocks moved by up to 0.05 between runs at 10
     const REPS_DESIGN: usize = 120;
+    // one busy second on a 20-run row once made the 197-pose median 35 % high
+    const REPS_GRID: usize = 42;
     let (us_fast, us_quiet) = fast_sweeps_us(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, mesh, &poses, nev, 3)?;
@@ -258,7 +260,7 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
             },
         };
         let ps = poses_of(&ws)?;
-        let (a, b, _, st) = ms_per_design(study, mesh, &ps, nev, 20)?;
+        let (a, b, _, st) = ms_per_design(study, mesh, &ps, nev, REPS_GRID)?;
         eprintln!(
             "grid {g}: {} poses, {a:.3} ms (1 thread), {b:.3} ms (2 threads)",
             ps.len()
@@ -535,7 +537,7 @@ fn markdown(
            CPU (`KEDOPT_PIN=0` turns that off): unpinned, a helper woken after an idle spell \
            was often placed on the caller's CPU, and 24-70 % of the 2-thread designs ran no \
            faster than one thread. The two pools alternate in blocks of 6 runs so that both \
-           see the same load; medians of {} runs each (20 for the grid table); the speedup is \
+           see the same load; medians of {} runs each (42 for the grid table); the speedup is \
            the median over blocks of the ratio of the blocks' medians.\n\
          - Mesh table: the fast path over all poses (fewer sweeps at mesh 4, 8); the dense \
            oracle over all poses at mesh 1, 2 and the first five at mesh 4, 8, one sweep.\n",
