@@ -123,8 +123,9 @@ pub struct FastModel {
     /// The plan's scatter maps into the solver's envelope arrays.
     remap: Remap,
     opts: FastOptions,
-    /// The lowest [`SHIFT_HINTS`] eigenvalues at the home pose: the shifts of
-    /// [`FastSolver::solve_values_shifted_into`] (empty if that solve failed).
+    /// The lowest eigenvalues at the home pose (at most [`SHIFT_HINTS`], see
+    /// [`FastModel::for_modes`]): the shifts of [`FastSolver::solve_values_shifted_into`]
+    /// (empty if that solve failed).
     home: Vec<f64>,
 }
 
@@ -151,13 +152,13 @@ const SHIFT_TRIES: usize = 3;
 /// converge in one round (hence the step after a refusal of that kind).
 const SHIFT_STEP: f64 = 1.2;
 
-/// The next shift after `sigma`: higher by [`SHIFT_STEP`] when `up` (the inertia showed fewer
-/// than the wanted eigenvalues below it), lower otherwise.
-fn next_shift(sigma: f64, up: bool) -> f64 {
+/// The next shift after `sigma`: higher by the factor `step` when `up` (the inertia showed
+/// fewer than the wanted eigenvalues below it), lower otherwise.
+fn next_shift(sigma: f64, up: bool, step: f64) -> f64 {
     if up {
-        sigma * SHIFT_STEP
+        sigma * step
     } else {
-        sigma / SHIFT_STEP
+        sigma / step
     }
 }
 
@@ -386,9 +387,10 @@ impl PoseSession<'_> {
         Ok([t1 - t0, t2 - t1, t3 - t2].map(|d| d.as_secs_f64()))
     }
 
-    /// Lowest `nev` eigenvalues `omega^2` at one pose, cold start, no vectors: one LDLt of
-    /// `K - sigma M` at the design's home-pose shift when there is one and its inertia
-    /// agrees, otherwise Cholesky of K, Lanczos and the Sturm check.
+    /// Lowest `nev` eigenvalues `omega^2` at one pose, cold start, no vectors: an LDLt of
+    /// `K - sigma M` at the design's home-pose shift when there is one, up to two more at
+    /// shifts stepped from it where its inertia or Lanczos refuses it
+    /// ([`PoseSession::solve_values`]), otherwise Cholesky of K, Lanczos and the Sturm check.
     fn frequency_values(&mut self, pose: Pose, nev: usize) -> Result<Vec<f64>, AnalysisError> {
         self.reset();
         let mech = build(&self.model.design, pose, self.model.mesh)?;
@@ -415,8 +417,8 @@ impl PoseSession<'_> {
     fn solve_values(&mut self, nev: usize) -> Result<(), AnalysisError> {
         // The home pose's gap above mode nev; where its inertia shows too few or too many
         // eigenvalues below it, shifts stepped from it the way the count says; where it is
-        // refused otherwise (a pivot too small, no convergence), a step up. The shifts
-        // depend on the design and the pose alone.
+        // refused otherwise (a pivot too small, no convergence), a step the same way as the
+        // last one, or up. The shifts depend on the design and the pose alone.
         let home = &self.model.home;
         let mut sigma = shift_for(home, nev);
         let mut tries = 0;
@@ -435,13 +437,19 @@ impl PoseSession<'_> {
                 break;
             }
             sigma = match (self.solver.shift_count_miss(), up) {
+                // the count says the other way than the last step: half a step back, not
+                // the shift already refused
+                (Some(c), Some(u)) if (c < nev) != u => {
+                    up = Some(c < nev);
+                    Some(next_shift(s, c < nev, SHIFT_STEP.sqrt()))
+                }
                 (Some(c), _) => {
                     up = Some(c < nev);
-                    Some(next_shift(s, c < nev))
+                    Some(next_shift(s, c < nev, SHIFT_STEP))
                 }
                 // a shift too close to an eigenvalue (or a cluster that did not converge in
-                // one round): one more step, the same way as before or up
-                (None, u) => Some(next_shift(s, u.unwrap_or(true))),
+                // one round): one more step, the same way as the last one, or up
+                (None, u) => Some(next_shift(s, u.unwrap_or(true), SHIFT_STEP)),
             };
         }
         self.solver.options_mut().values_only = true;
@@ -546,8 +554,14 @@ const LINGER: std::time::Duration = std::time::Duration::from_millis(1);
 fn linger_helpers() {
     use std::sync::atomic::Ordering;
     let epoch = STARTED.load(Ordering::Acquire);
+    let me = rayon::current_thread_index();
     for _ in 1..rayon::current_num_threads() {
         rayon::spawn(move || {
+            // the spawning thread may pop its own job when it next waits inside rayon (a
+            // parallel batch of designs): it must not spin there
+            if rayon::current_thread_index() == me {
+                return;
+            }
             let t = std::time::Instant::now();
             while STARTED.load(Ordering::Acquire) == epoch && t.elapsed() < LINGER {
                 std::hint::spin_loop();
@@ -638,7 +652,7 @@ pub fn model_frequencies(
 }
 
 /// The chains in the order the threads take them: largest tilt first. The poses far from
-/// home are the ones whose home-pose shift fails (they factor twice: 70 us instead of 47 us
+/// home are the ones whose home-pose shift fails (they factor twice: 58 us instead of 47 us
 /// on the paper's grid, all 14 of them at tilts of 0.38 rad or more), and the last items
 /// taken decide how long one thread waits for the other: ending on the cheap poses near
 /// home halves that wait. Ties keep the pose order, so the order is fixed by the poses.
@@ -856,9 +870,10 @@ mod workspace_tests {
     fn every_default_pose_solves_within_one_shift_step() {
         let samples = Workspace::default_cone().samples().unwrap();
         let d = Design::default();
-        let model = FastModel::new(&d, 1).unwrap();
-        let mut s = model.session();
         for nev in [1, 4] {
+            // the optimiser's model (nev + 1 home values)
+            let model = FastModel::for_modes(&d, 1, nev).unwrap();
+            let mut s = model.session();
             let s1 = shift_for(&model.home, nev).unwrap();
             let mut stepped = 0;
             for smp in &samples {

@@ -12,7 +12,7 @@
 //!
 //! Pinning is skipped when the pool has fewer workers than the process may use CPUs (other
 //! work could then not move off a pinned worker's CPU), on systems other than Linux, and when
-//! `KEDOPT_PIN=0` is set in the environment.
+//! `KEDOPT_PIN=0` is set in the environment (any other value leaves it on).
 
 /// The environment variable that turns pinning off (`KEDOPT_PIN=0`).
 pub const PIN_ENV: &str = "KEDOPT_PIN";
@@ -20,19 +20,32 @@ pub const PIN_ENV: &str = "KEDOPT_PIN";
 /// A pool builder with `threads` workers (0: rayon's default, `RAYON_NUM_THREADS` or the CPU
 /// count), pinned to the process's CPUs in order when their count equals the CPU count.
 pub fn pool_builder(threads: usize) -> rayon::ThreadPoolBuilder {
-    let b = rayon::ThreadPoolBuilder::new().num_threads(threads);
     let n = if threads == 0 {
         default_threads()
     } else {
         threads
     };
+    // the resolved count, so that the pin plan and rayon agree on it
+    let b = rayon::ThreadPoolBuilder::new().num_threads(n);
     match pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref()) {
         Some(cpus) => b.start_handler(move |i| {
             // A refused pin leaves the worker where the scheduler puts it: slower, still right.
-            let _ = pin_current_thread(cpus[i]);
+            if let Some(&c) = cpus.get(i) {
+                let _ = pin_current_thread(c);
+            }
         }),
         None => b,
     }
+}
+
+/// Whether [`pool_builder`]`(threads)` pins its workers here (for reports).
+pub fn pins(threads: usize) -> bool {
+    let n = if threads == 0 {
+        default_threads()
+    } else {
+        threads
+    };
+    pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref()).is_some()
 }
 
 /// Rayon's default worker count: `RAYON_NUM_THREADS` when set and positive, else the
@@ -51,7 +64,8 @@ fn pin_plan(workers: usize, allowed: &[usize], env: Option<&str>) -> Option<Vec<
     (!off && workers > 1 && workers == allowed.len()).then(|| allowed.to_vec())
 }
 
-/// The CPUs this process may run on (empty when unknown).
+/// The CPUs the calling thread may run on (empty when unknown); called from the main thread
+/// or an unpinned one, the process's CPUs.
 #[cfg(target_os = "linux")]
 pub fn allowed_cpus() -> Vec<usize> {
     // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most its size.

@@ -329,7 +329,8 @@ pub fn bench(study: &Study, json_out: bool, out: Option<PathBuf>) -> Result<(), 
         "mesh_exponent": mesh_exponent,
         "grid_scaling": grid_rows.iter().map(|r| json!({"grid": r.0, "poses": r.1, "ms_per_design_threads_1": r.2, "ms_per_design_threads_2": r.3, "two_thread_runs_without_speedup": r.4})).collect::<Vec<_>>(),
         "targets": targets.iter().map(|t| json!({"target": t.0, "met": t.1, "value": t.2})).collect::<Vec<_>>(),
-        "machine": {"nproc": nproc, "cpu": cpu},
+        "machine": {"nproc": nproc, "cpu": cpu, "pinned_threads_2": crate::threads::pins(2)},
+        "runs_per_grid_row": REPS_GRID,
     });
     if json_out {
         println!("{}", serde_json::to_string_pretty(&j).map_err(rt)?);
@@ -473,7 +474,7 @@ fn markdown(
          assembly and joint elimination {:.1} us, modal solve (one envelope LDLt of \
          K - sigma M at the design's home-pose shift and Lanczos; where the shift's inertia \
          shows too few or too many eigenvalues below it, one more LDLt at a shift 1.2x higher \
-         or lower, 14 of the 49 poses here; Cholesky of K, Lanczos and the Sturm check after \
+         or lower; Cholesky of K, Lanczos and the Sturm check after \
          three refused shifts) {:.1} us.\n\n",
         f(&ph["frame"]),
         f(&ph["assembly"]),
@@ -533,18 +534,25 @@ fn markdown(
            plan's structure and the RCM/envelope analysis are shared by every design of the \
            topology) plus all poses, in a rayon pool of 1 or 2 threads (with 2, the poses on a \
            shared counter, the poses far from home first), the timed loop running on a pool \
-           worker as `kedopt`'s commands do; the 2-thread pool's workers pinned one to each \
-           CPU (`KEDOPT_PIN=0` turns that off): unpinned, a helper woken after an idle spell \
-           was often placed on the caller's CPU, and 24-70 % of the 2-thread designs ran no \
-           faster than one thread. The two pools alternate in blocks of 6 runs so that both \
-           see the same load; medians of {} runs each (42 for the grid table); the speedup is \
-           the median over blocks of the ratio of the blocks' medians.\n\
+           worker as `kedopt`'s commands do; the 2-thread pool's workers {} (pinned when the \
+           pool takes every CPU and `KEDOPT_PIN` is not 0: unpinned, a helper woken after an \
+           idle spell was often placed on the caller's CPU on this VM, and 24-70 % of the \
+           2-thread designs ran no faster than one thread). The two pools alternate in blocks \
+           of 6 runs so that both see the same load; medians of {} runs each ({} for the grid \
+           table); the speedup is the median over blocks of the ratio of the blocks' \
+           medians.\n\
          - Mesh table: the fast path over all poses (fewer sweeps at mesh 4, 8); the dense \
            oracle over all poses at mesh 1, 2 and the first five at mesh 4, 8, one sweep.\n",
         j["machine"]["nproc"],
         j["machine"]["cpu"].as_str().unwrap_or(""),
         reps_pose,
-        reps_design
+        if j["machine"]["pinned_threads_2"].as_bool() == Some(true) {
+            "pinned one to each CPU"
+        } else {
+            "not pinned"
+        },
+        reps_design,
+        j["runs_per_grid_row"]
     );
     s
 }

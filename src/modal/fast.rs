@@ -913,6 +913,8 @@ impl FastSolver {
                 "matrix size differs from the Symbolic analysis",
             ));
         }
+        self.shift_miss = None;
+        self.stats = SolveStats::default();
         if nev == 0 || nev >= n {
             return Err(ModalError::InvalidInput("nev must be in 1..n"));
         }
@@ -936,6 +938,8 @@ impl FastSolver {
         out: &mut FastEigen,
     ) -> Result<bool, ModalError> {
         let n = self.sym.n;
+        self.shift_miss = None;
+        self.stats = SolveStats::default();
         if nev == 0 || nev >= n || self.ws.lcap < (nev + SHIFT_EXTRA).min(n) {
             return Err(ModalError::InvalidInput("nev must be in 1..n"));
         }
@@ -1268,15 +1272,17 @@ fn lanczos_round(
         }
         if m >= next_check && m >= want_new {
             stats.checks += 1;
+            // `Some(converged)` when the tridiagonal's eigenvalues were found
             let done = if opts.values_only && nlock == 0 {
                 converged_values(ws, m, want_new, opts.tol, ws.shift)
             } else {
-                converged_est(ws, m, want_new, opts.tol)
+                Some(converged_est(ws, m, want_new, opts.tol))
             };
-            if done {
+            if done == Some(true) {
                 return Ok(RoundOut { m, converged: true });
             }
-            if opts.values_only
+            if done.is_some()
+                && opts.values_only
                 && nlock == 0
                 && ws.shift > 0.0
                 && beyond_rounding(ws, m, want_new, opts.tol)
@@ -1305,9 +1311,17 @@ fn lanczos_round(
 /// the Kato-Temple form), must be below `VALUES_RTOL theta_i`; the residual itself below
 /// `tol_r theta_i` (`tol_r = max(tol, VALUES_RES_FLOOR)`) so that the gap is trusted only for
 /// pairs that are already close.
-fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: f64) -> bool {
+/// `None` when the tridiagonal's eigenvalues could not be found (then `ws.td`, `ws.idx` hold
+/// nothing to judge).
+fn converged_values(
+    ws: &mut Workspace,
+    m: usize,
+    want: usize,
+    tol: f64,
+    sigma: f64,
+) -> Option<bool> {
     if !ritz_bottom(ws, m) {
-        return false;
+        return None;
     }
     let bl = ws.beta[m - 1];
     let tol_r = tol.max(VALUES_RES_FLOOR);
@@ -1324,7 +1338,7 @@ fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: 
         let th = ws.td[i];
         let ri = (bl * ws.zrow[i]).abs();
         if !(th > 0.0) || ri > tol_r * th {
-            return false;
+            return Some(false);
         }
         let mut gap = f64::INFINITY;
         for (q, &j) in ws.idx[..m].iter().enumerate() {
@@ -1338,10 +1352,10 @@ fn converged_values(ws: &mut Workspace, m: usize, want: usize, tol: f64, sigma: 
         // bound <= VALUES_RTOL theta)
         let lam = lambda_of(th, sigma);
         if !(lam > 0.0) || bound > VALUES_RTOL * lam * th * th {
-            return false;
+            return Some(false);
         }
     }
-    true
+    Some(true)
 }
 
 /// A wanted Ritz pair has converged as far as its residual goes (`r_i <= tol_r theta_i`, as

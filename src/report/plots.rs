@@ -500,6 +500,15 @@ pub(crate) fn pick_corner(
     entries: usize,
     bw: f64,
 ) -> SeriesLabelPosition {
+    pick_corner_counted(points, entries, bw).0
+}
+
+/// [`pick_corner`], with the share of the points that the chosen corner's box covers.
+pub(crate) fn pick_corner_counted(
+    points: impl Iterator<Item = (f64, f64)>,
+    entries: usize,
+    bw: f64,
+) -> (SeriesLabelPosition, f64) {
     let bh = (0.065 * entries.max(1) as f64 + 0.05).min(0.9);
     let boxes = [
         (SeriesLabelPosition::UpperRight, 1.0 - bw, 1.0 - bh),
@@ -508,7 +517,9 @@ pub(crate) fn pick_corner(
         (SeriesLabelPosition::LowerLeft, 0.0, 0.0),
     ];
     let mut counts = [0usize; 4];
+    let mut total = 0usize;
     for (u, v) in points {
+        total += 1;
         for (k, (_, cx, cy)) in boxes.iter().enumerate() {
             if u >= *cx && u <= cx + bw && v >= *cy && v <= cy + bh {
                 counts[k] += 1;
@@ -516,7 +527,8 @@ pub(crate) fn pick_corner(
         }
     }
     let best = (0..4).min_by_key(|&k| counts[k]).unwrap_or(0);
-    boxes[best].0.clone()
+    let share = counts[best] as f64 / total.max(1) as f64;
+    (boxes[best].0.clone(), share)
 }
 
 /// Width of the series legend as a fraction of a plot `plot_px` wide: the longest label at

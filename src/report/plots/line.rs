@@ -8,7 +8,7 @@ use plotters::prelude::*;
 
 use super::{
     draw_centered, draw_no_data, finite_bounds, fmt_general, legend_width, linear_formatter,
-    linear_labels, log_ticks, pad_log_range, pad_range, palette, pick_corner, render, text,
+    linear_labels, log_ticks, pad_log_range, pad_range, palette, pick_corner_counted, render, text,
     y_area_width, Figure, Paint, Result, GRID_GREY, LABEL_PX, LEGEND_PX, TICK_PX, TITLE_PX,
 };
 
@@ -76,7 +76,7 @@ impl Paint for LinePlot {
         let yb = finite_bounds(pts().map(|p| p.1));
         let empty = xb.is_none();
 
-        let corner = legend_corner(self, xb, yb, body.dim_in_pixel().0);
+        let place = legend_place(self, xb, yb, body.dim_in_pixel().0);
         let (x0, x1) = if self.log_x {
             pad_log_range(xb)
         } else {
@@ -110,7 +110,7 @@ impl Paint for LinePlot {
                 .with_key_points(yt.clone())
                 .with_light_points(yl.clone())
         };
-        let c = (corner, empty, y_area);
+        let c = (place, empty, y_area);
         match (self.log_x, self.log_y) {
             (false, false) => draw_chart(&body, self, x0..x1, y0..y1, &fx, &fy, c),
             (true, false) => draw_chart(&body, self, lx(), y0..y1, &log_fmt, &fy, c),
@@ -127,16 +127,57 @@ fn log_fmt(v: &f64) -> String {
     fmt_general(*v)
 }
 
-/// Picks the legend corner that covers the fewest data points (segments are
-/// sampled too, so a long line through a corner counts).
+/// Where the legend goes: in the corner of the plot that covers the fewest data points, or
+/// beside the plot when even that corner covers more than [`INSIDE_MAX_SHARE`] of them.
+#[derive(Debug, Clone)]
+pub(super) enum LegendPlace {
+    Inside(SeriesLabelPosition),
+    /// In a margin right of the plot, this many pixels wide.
+    Beside(u32),
+}
+
+/// Share of the data samples a legend inside the plot may cover (the Pareto study's 11
+/// convergence histories fill every corner: its best corner hid 4 % of them).
+const INSIDE_MAX_SHARE: f64 = 0.01;
+
+/// Picks the legend's place (segments are sampled too, so a long line through a corner
+/// counts).
+pub(super) fn legend_place(
+    p: &LinePlot,
+    xb: Option<(f64, f64)>,
+    yb: Option<(f64, f64)>,
+    plot_px: u32,
+) -> LegendPlace {
+    let (corner, share) = legend_corner_share(p, xb, yb, plot_px);
+    if share > INSIDE_MAX_SHARE {
+        let named = p.series.iter().filter(|s| !s.name.is_empty());
+        let chars = named.map(|s| s.name.chars().count()).max().unwrap_or(0) as f64;
+        LegendPlace::Beside((0.55 * LEGEND_PX * chars + 60.0).ceil() as u32)
+    } else {
+        LegendPlace::Inside(corner)
+    }
+}
+
+/// The legend corner that covers the fewest data points.
+#[cfg(test)]
 pub(super) fn legend_corner(
     p: &LinePlot,
     xb: Option<(f64, f64)>,
     yb: Option<(f64, f64)>,
     plot_px: u32,
 ) -> SeriesLabelPosition {
+    legend_corner_share(p, xb, yb, plot_px).0
+}
+
+/// [`legend_corner`] and the share of the samples it covers.
+fn legend_corner_share(
+    p: &LinePlot,
+    xb: Option<(f64, f64)>,
+    yb: Option<(f64, f64)>,
+    plot_px: u32,
+) -> (SeriesLabelPosition, f64) {
     let (Some((x0, x1)), Some((y0, y1))) = (xb, yb) else {
-        return SeriesLabelPosition::UpperRight;
+        return (SeriesLabelPosition::UpperRight, 0.0);
     };
     let t = |v: f64, lo: f64, hi: f64, log: bool| {
         let (v, lo, hi) = if log {
@@ -183,7 +224,7 @@ pub(super) fn legend_corner(
     }
     let named = || p.series.iter().filter(|s| !s.name.is_empty());
     let bw = legend_width(named().map(|s| s.name.as_str()), plot_px);
-    pick_corner(samples.into_iter(), named().count(), bw)
+    pick_corner_counted(samples.into_iter(), named().count(), bw)
 }
 
 /// Splits a series into runs of usable points (gaps at unusable ones).
@@ -219,7 +260,7 @@ fn draw_chart<DB, XR, YR>(
     yr: YR,
     fx: &dyn Fn(&f64) -> String,
     fy: &dyn Fn(&f64) -> String,
-    (corner, empty, y_area): (SeriesLabelPosition, bool, u32),
+    (place, empty, y_area): (LegendPlace, bool, u32),
 ) -> Result<()>
 where
     DB: DrawingBackend,
@@ -228,7 +269,14 @@ where
     XR::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
     YR::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut chart = ChartBuilder::on(area)
+    let (area, side) = match place {
+        LegendPlace::Beside(w) => {
+            let (plot, side) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(w));
+            (plot, Some(side))
+        }
+        LegendPlace::Inside(_) => (area.clone(), None),
+    };
+    let mut chart = ChartBuilder::on(&area)
         .margin_left(10)
         .margin_right(30)
         .margin_bottom(10)
@@ -255,6 +303,7 @@ where
         x.is_finite() && y.is_finite() && (!p.log_x || x > 0.0) && (!p.log_y || y > 0.0)
     };
     let mut any_label = false;
+    let mut entries = Vec::new();
     for (i, s) in p.series.iter().enumerate() {
         let colour = palette(s.colour.unwrap_or(i));
         let line_style = colour.stroke_width(2);
@@ -297,13 +346,18 @@ where
                 }
             }
         }
-        any_label |= !first && !s.name.is_empty();
+        if !first && !s.name.is_empty() {
+            any_label = true;
+            entries.push((s.name.as_str(), legend_kind, line_style, point_style));
+        }
     }
 
     if empty {
         draw_no_data(&chart.plotting_area().strip_coord_spec(), "no data")?;
     }
-    if any_label {
+    if let (Some(side), true) = (&side, any_label) {
+        draw_side_legend(side, &entries)?;
+    } else if let (LegendPlace::Inside(corner), true) = (place, any_label) {
         chart
             .configure_series_labels()
             .position(corner)
@@ -313,6 +367,38 @@ where
             .background_style(WHITE.mix(0.9))
             .border_style(BLACK.mix(0.5))
             .draw()?;
+    }
+    Ok(())
+}
+
+/// A legend in its own area beside the plot: one row a series (its sample line and marker,
+/// then its name), in a bordered box at the top.
+fn draw_side_legend<DB: DrawingBackend>(
+    side: &DrawingArea<DB, Shift>,
+    entries: &[(&str, SeriesKind, ShapeStyle, ShapeStyle)],
+) -> Result<()> {
+    const ROW: i32 = 22;
+    const TOP: i32 = 8;
+    let w = side.dim_in_pixel().0 as i32;
+    let h = TOP + ROW * entries.len() as i32 + 6;
+    side.draw(&Rectangle::new(
+        [(2, TOP - 6), (w - 6, h)],
+        ShapeStyle::from(&BLACK.mix(0.5)).stroke_width(1),
+    ))?;
+    let font = text(LEGEND_PX);
+    for (k, (name, kind, line, point)) in entries.iter().enumerate() {
+        let y = TOP + ROW * k as i32 + ROW / 2;
+        if *kind != SeriesKind::Points {
+            side.draw(&PathElement::new(vec![(10, y), (30, y)], *line))?;
+        }
+        if matches!(kind, SeriesKind::Points | SeriesKind::LineAndPoints) {
+            side.draw(&Circle::new((20, y), 4, *point))?;
+        }
+        let style = font.clone().pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Left,
+            plotters::style::text_anchor::VPos::Center,
+        ));
+        side.draw_text(name, &style, (38, y))?;
     }
     Ok(())
 }

@@ -650,3 +650,67 @@ fn legend_avoids_a_long_flat_two_point_line() {
         "legend over the flat line"
     );
 }
+
+/// Eleven convergence histories stacked over the whole plot (the Pareto study's per-cap runs,
+/// 14 to 32 kg): every corner hides some of them, so the legend goes beside the plot; the
+/// optimise study's single run keeps its legend inside, in the free upper-left corner.
+#[test]
+fn legend_goes_beside_a_plot_with_no_free_corner() {
+    let runs: Vec<Series> = (0..11)
+        .map(|k| {
+            let base = 40.0 + 22.0 * k as f64;
+            let pts = (0..250)
+                .map(|e| {
+                    (
+                        1.0 + e as f64,
+                        base + 30.0 * (1.0 - (-(e as f64) / 40.0).exp()),
+                    )
+                })
+                .collect();
+            series(
+                &format!("{:.1} kg", 14.0 + 1.8 * k as f64),
+                SeriesKind::Step,
+                pts,
+            )
+        })
+        .collect();
+    let p = LinePlot {
+        title: "Convergence of each cap's run".into(),
+        x_label: "model evaluations of the run".into(),
+        y_label: "best feasible F [Hz]".into(),
+        series: runs,
+        log_x: false,
+        log_y: false,
+    };
+    let place = line::legend_place(&p, Some((1.0, 250.0)), Some((40.0, 290.0)), 790);
+    assert!(
+        matches!(place, line::LegendPlace::Beside(w) if w > 60 && w < 200),
+        "{place:?}"
+    );
+    let fig = line_plot(&p).unwrap();
+    assert!(fig.png.len() > 1000 && fig.svg.contains("32.0 kg"));
+
+    let one = LinePlot {
+        series: vec![
+            series(
+                "trust_region",
+                SeriesKind::Step,
+                vec![(1.0, 81.0), (40.0, 150.0), (100.0, 180.0), (473.0, 184.0)],
+            ),
+            series(
+                "study design",
+                SeriesKind::Line,
+                vec![(1.0, 80.98), (473.0, 80.98)],
+            ),
+        ],
+        ..p
+    };
+    let place = line::legend_place(&one, Some((1.0, 473.0)), Some((80.98, 184.0)), 790);
+    assert!(
+        matches!(
+            place,
+            line::LegendPlace::Inside(SeriesLabelPosition::UpperLeft)
+        ),
+        "{place:?}"
+    );
+}
