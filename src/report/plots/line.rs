@@ -148,7 +148,7 @@ pub(super) fn legend_place(
     yb: Option<(f64, f64)>,
     plot_px: u32,
 ) -> LegendPlace {
-    let (corner, share) = legend_corner_share(p, xb, yb, plot_px);
+    let (corner, share) = legend_corner(p, xb, yb, plot_px);
     if share > INSIDE_MAX_SHARE {
         let named = p.series.iter().filter(|s| !s.name.is_empty());
         let chars = named.map(|s| s.name.chars().count()).max().unwrap_or(0) as f64;
@@ -158,19 +158,9 @@ pub(super) fn legend_place(
     }
 }
 
-/// The legend corner that covers the fewest data points.
-#[cfg(test)]
+/// The legend corner that covers the fewest data points, and the share of the samples it
+/// covers.
 pub(super) fn legend_corner(
-    p: &LinePlot,
-    xb: Option<(f64, f64)>,
-    yb: Option<(f64, f64)>,
-    plot_px: u32,
-) -> SeriesLabelPosition {
-    legend_corner_share(p, xb, yb, plot_px).0
-}
-
-/// [`legend_corner`] and the share of the samples it covers.
-fn legend_corner_share(
     p: &LinePlot,
     xb: Option<(f64, f64)>,
     yb: Option<(f64, f64)>,

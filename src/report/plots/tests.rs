@@ -572,7 +572,7 @@ fn legend_box_is_as_wide_as_its_labels() {
         log_x: false,
         log_y: false,
     };
-    let corner = line::legend_corner(&p, Some((1.0, 473.0)), Some((80.98, 184.04)), 790);
+    let (corner, _) = line::legend_corner(&p, Some((1.0, 473.0)), Some((80.98, 184.04)), 790);
     assert!(
         matches!(corner, SeriesLabelPosition::UpperLeft),
         "legend at {corner:?}"
@@ -641,7 +641,7 @@ fn legend_avoids_a_long_flat_two_point_line() {
         log_y: false,
     };
     // the data bounds, as `LinePlot::paint` passes them
-    let corner = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)), 790);
+    let (corner, _) = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)), 790);
     assert!(
         !matches!(
             corner,
