@@ -554,16 +554,25 @@ const LINGER: std::time::Duration = std::time::Duration::from_millis(1);
 fn linger_helpers() {
     use std::sync::atomic::Ordering;
     let epoch = STARTED.load(Ordering::Acquire);
+    spin_other_workers(LINGER, move || STARTED.load(Ordering::Acquire) != epoch);
+}
+
+/// One job a worker of the current pool but this one: each spins until `stop()` or `limit`
+/// has passed, then goes back to the pool. The spawning thread may pop such a job itself
+/// when it next waits inside rayon (a parallel batch of designs): there it returns at once.
+fn spin_other_workers(
+    limit: std::time::Duration,
+    stop: impl Fn() -> bool + Send + Clone + 'static,
+) {
     let me = rayon::current_thread_index();
     for _ in 1..rayon::current_num_threads() {
+        let stop = stop.clone();
         rayon::spawn(move || {
-            // the spawning thread may pop its own job when it next waits inside rayon (a
-            // parallel batch of designs): it must not spin there
             if rayon::current_thread_index() == me {
                 return;
             }
             let t = std::time::Instant::now();
-            while STARTED.load(Ordering::Acquire) == epoch && t.elapsed() < LINGER {
+            while !stop() && t.elapsed() < limit {
                 std::hint::spin_loop();
             }
         });
@@ -596,16 +605,10 @@ impl Drop for Active {
 fn wake_helpers() -> Arc<std::sync::atomic::AtomicBool> {
     use std::sync::atomic::{AtomicBool, Ordering};
     let ready = Arc::new(AtomicBool::new(false));
-    for _ in 1..rayon::current_num_threads() {
-        let r = ready.clone();
-        rayon::spawn(move || {
-            let t = std::time::Instant::now();
-            while !r.load(Ordering::Acquire) && t.elapsed() < std::time::Duration::from_micros(200)
-            {
-                std::hint::spin_loop();
-            }
-        });
-    }
+    let r = ready.clone();
+    spin_other_workers(std::time::Duration::from_micros(200), move || {
+        r.load(Ordering::Acquire)
+    });
     ready
 }
 
@@ -628,19 +631,12 @@ pub fn model_frequencies(
     let threads = rayon::current_num_threads();
     let chunks: Vec<Vec<Vec<f64>>> = if parallel && threads > 1 && poses.len() > chain {
         let work: Vec<&[Pose]> = poses.chunks(chain).collect();
-        let order = costly_first(&work);
-        let slots = shared_loop(threads, work.len(), |s: &mut Option<PoseSession>, k| {
-            run(s.get_or_insert_with(|| model.session()), work[order[k]])
-        });
-        let mut chunks: Vec<Option<Result<Vec<Vec<f64>>, AnalysisError>>> =
-            (0..work.len()).map(|_| None).collect();
-        for (k, r) in slots.into_iter().enumerate() {
-            chunks[order[k]] = Some(r);
-        }
-        chunks
-            .into_iter()
-            .map(|c| c.expect("every chain ran"))
-            .collect::<Result<_, _>>()?
+        let slots = shared_loop(
+            threads,
+            &costly_first(&work),
+            |s: &mut Option<PoseSession>, i| run(s.get_or_insert_with(|| model.session()), work[i]),
+        );
+        slots.into_iter().collect::<Result<_, _>>()?
     } else {
         let mut s = model.session();
         poses
@@ -667,16 +663,16 @@ fn costly_first(chains: &[&[Pose]]) -> Vec<usize> {
     order
 }
 
-/// `f(state, i)` for `i in 0..n` on the calling thread and `threads - 1` helpers of the
-/// current rayon pool, each taking the next index from a shared counter (the cost per pose
-/// varies, so fixed halves leave one thread idle), with one `state` per thread. Results in
-/// index order. The caller spins for the last helpers' items instead of sleeping in a join:
+/// `f(state, i)` for every index `i` of `order` (a permutation of `0..n`) on the calling
+/// thread and `threads - 1` helpers of the current rayon pool, each taking the next index of
+/// `order` from a shared counter (the cost per pose varies, so fixed halves leave one thread
+/// idle), with one `state` per thread. Results in index order, whatever the order taken. The caller spins for the last helpers' items instead of sleeping in a join:
 /// on this kind of VM a sleeping thread takes ~40 us to wake, most of the imbalance of a
 /// 49-pose design. Each item's result depends on its index alone, so the output does not
 /// depend on the thread count or on who computed what. Items must not wait on other rayon
 /// work (faer runs sequentially here, see [`init_threads`]): the spin would then block a
 /// worker that such work may need.
-fn shared_loop<S, T, F>(threads: usize, n: usize, f: F) -> Vec<T>
+fn shared_loop<S, T, F>(threads: usize, order: &[usize], f: F) -> Vec<T>
 where
     S: Default,
     T: Send + Sync,
@@ -684,13 +680,14 @@ where
 {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::OnceLock;
+    let n = order.len();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let slots: Vec<OnceLock<T>> = (0..n).map(|_| OnceLock::new()).collect();
-    /// Counts an item as done even if it panics, so the caller's spin ends (the scope then
-    /// re-raises the panic).
-    struct Done<'a>(&'a AtomicUsize);
-    impl Drop for Done<'_> {
+    /// Counts on drop, so that an item or helper that panics is counted too and the caller's
+    /// spin ends (the scope then re-raises the panic).
+    struct CountOnDrop<'a>(&'a AtomicUsize);
+    impl Drop for CountOnDrop<'_> {
         fn drop(&mut self) {
             self.0.fetch_add(1, Ordering::Release);
         }
@@ -698,11 +695,12 @@ where
     let work = || {
         let mut state = S::default();
         loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= n {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= n {
                 break;
             }
-            let _d = Done(&done);
+            let _d = CountOnDrop(&done);
+            let i = order[k];
             let _ = slots[i].set(f(&mut state, i));
         }
     };
@@ -711,18 +709,11 @@ where
     // being woken cost it ~12 us of a 1.5 ms design (now ~6)
     let started = AtomicUsize::new(0);
     let exited = AtomicUsize::new(0);
-    /// Counts a helper as returned even if an item panics.
-    struct Exit<'a>(&'a AtomicUsize);
-    impl Drop for Exit<'_> {
-        fn drop(&mut self) {
-            self.0.fetch_add(1, Ordering::Release);
-        }
-    }
     rayon::scope(|sc| {
         for _ in 1..threads.min(n) {
             sc.spawn(|_| {
                 started.fetch_add(1, Ordering::AcqRel);
-                let _e = Exit(&exited);
+                let _e = CountOnDrop(&exited);
                 work()
             });
         }
@@ -823,9 +814,10 @@ mod workspace_tests {
         }
     }
 
-    /// The shared-counter loop: every index exactly once, results in index order, per-thread
-    /// state, for pools of 1 to 3 threads and any item count; a panicking item is re-raised
-    /// instead of leaving the caller spinning.
+    /// The shared-counter loop: every index exactly once, results in index order whatever
+    /// the order taken (identity and reversed), per-thread state, for pools of 1 to 3 threads
+    /// and any item count; a panicking item is re-raised instead of leaving the caller
+    /// spinning.
     #[test]
     fn shared_loop_runs_every_item_once_in_order() {
         use std::sync::atomic::{AtomicUsize, Ordering};
@@ -835,24 +827,27 @@ mod workspace_tests {
                 .build()
                 .unwrap();
             for n in [0usize, 1, 2, 7, 50] {
-                let runs: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
-                let out = pool.install(|| {
-                    shared_loop(threads, n, |seen: &mut usize, i| {
-                        *seen += 1;
-                        runs[i].fetch_add(1, Ordering::Relaxed);
-                        (i, *seen)
-                    })
-                });
-                assert_eq!(out.len(), n);
-                for (k, (i, seen)) in out.iter().enumerate() {
-                    assert_eq!(*i, k);
-                    assert!(*seen >= 1);
+                for order in [(0..n).collect::<Vec<_>>(), (0..n).rev().collect()] {
+                    let runs: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
+                    let out = pool.install(|| {
+                        shared_loop(threads, &order, |seen: &mut usize, i| {
+                            *seen += 1;
+                            runs[i].fetch_add(1, Ordering::Relaxed);
+                            (i, *seen)
+                        })
+                    });
+                    assert_eq!(out.len(), n);
+                    for (k, (i, seen)) in out.iter().enumerate() {
+                        assert_eq!(*i, k);
+                        assert!(*seen >= 1);
+                    }
+                    assert!(runs.iter().all(|r| r.load(Ordering::Relaxed) == 1));
                 }
-                assert!(runs.iter().all(|r| r.load(Ordering::Relaxed) == 1));
             }
+            let all: Vec<usize> = (0..20).collect();
             let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 pool.install(|| {
-                    shared_loop(threads, 20, |_: &mut (), i| {
+                    shared_loop(threads, &all, |_: &mut (), i| {
                         assert!(i != 3, "item 3 fails");
                         i
                     })

@@ -20,14 +20,10 @@ pub const PIN_ENV: &str = "KEDOPT_PIN";
 /// A pool builder with `threads` workers (0: rayon's default, `RAYON_NUM_THREADS` or the CPU
 /// count), pinned to the process's CPUs in order when their count equals the CPU count.
 pub fn pool_builder(threads: usize) -> rayon::ThreadPoolBuilder {
-    let n = if threads == 0 {
-        default_threads()
-    } else {
-        threads
-    };
+    let (n, plan) = resolve(threads);
     // the resolved count, so that the pin plan and rayon agree on it
     let b = rayon::ThreadPoolBuilder::new().num_threads(n);
-    match pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref()) {
+    match plan {
         Some(cpus) => b.start_handler(move |i| {
             // A refused pin leaves the worker where the scheduler puts it: slower, still right.
             if let Some(&c) = cpus.get(i) {
@@ -40,12 +36,18 @@ pub fn pool_builder(threads: usize) -> rayon::ThreadPoolBuilder {
 
 /// Whether [`pool_builder`]`(threads)` pins its workers here (for reports).
 pub fn pins(threads: usize) -> bool {
+    resolve(threads).1.is_some()
+}
+
+/// The worker count of a pool asked for `threads` (0: rayon's default) and its pin plan.
+fn resolve(threads: usize) -> (usize, Option<Vec<usize>>) {
     let n = if threads == 0 {
         default_threads()
     } else {
         threads
     };
-    pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref()).is_some()
+    let plan = pin_plan(n, &allowed_cpus(), std::env::var(PIN_ENV).ok().as_deref());
+    (n, plan)
 }
 
 /// Rayon's default worker count: `RAYON_NUM_THREADS` when set and positive, else the

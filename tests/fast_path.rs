@@ -118,10 +118,7 @@ fn parallel_equals_sequential_bitwise() {
     for chain in [1, 3, 7] {
         let seq = model_frequencies(&model, &poses, 4, false, chain).unwrap();
         for threads in [1, 2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = kedopt::threads::pool_builder(threads).build().unwrap();
             let par = pool
                 .install(|| model_frequencies(&model, &poses, 4, true, chain))
                 .unwrap();
@@ -136,10 +133,7 @@ fn parallel_equals_sequential_bitwise() {
     for nev in [1, 4] {
         let seq = workspace_frequencies(&d, &poses, 1, nev, false).unwrap();
         for threads in [2, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
+            let pool = kedopt::threads::pool_builder(threads).build().unwrap();
             let par = pool
                 .install(|| workspace_frequencies(&d, &poses, 1, nev, true))
                 .unwrap();

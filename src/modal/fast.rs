@@ -961,10 +961,9 @@ impl FastSolver {
         self.shift_miss
     }
 
+    /// The shifted solve proper; its callers have reset `stats` and `shift_miss`.
     fn shifted_loaded(&mut self, nev: usize, sigma: f64, out: &mut FastEigen) -> bool {
         let n = self.sym.n;
-        self.stats = SolveStats::default();
-        self.shift_miss = None;
         let mut opts = self.opts.clone();
         opts.values_only = true;
         let sym = &self.sym;

@@ -159,6 +159,27 @@ fn heatmap_grid_renders() {
     );
 }
 
+/// An optimisation's convergence plot: its best-so-far steps and the study design's F as a
+/// flat line over the same evaluations.
+fn convergence_plot(rise: Vec<(f64, f64)>, f0: f64) -> LinePlot {
+    let last = rise.last().map_or(1.0, |p| p.0);
+    LinePlot {
+        title: "convergence".into(),
+        x_label: "model evaluations".into(),
+        y_label: "best feasible F [Hz]".into(),
+        series: vec![
+            series("trust_region", SeriesKind::Step, rise),
+            series(
+                "study design",
+                SeriesKind::Line,
+                vec![(1.0, f0), (last, f0)],
+            ),
+        ],
+        log_x: false,
+        log_y: false,
+    }
+}
+
 fn series(name: &str, kind: SeriesKind, points: Vec<(f64, f64)>) -> Series {
     Series {
         name: name.into(),
@@ -557,21 +578,7 @@ fn legend_box_is_as_wide_as_its_labels() {
         (443.0, 184.04),
         (473.0, 184.04),
     ];
-    let p = LinePlot {
-        title: "convergence".into(),
-        x_label: "model evaluations".into(),
-        y_label: "best feasible F [Hz]".into(),
-        series: vec![
-            series("trust_region", SeriesKind::Step, rise),
-            series(
-                "study design",
-                SeriesKind::Line,
-                vec![(1.0, 80.98), (473.0, 80.98)],
-            ),
-        ],
-        log_x: false,
-        log_y: false,
-    };
+    let p = convergence_plot(rise, 80.98);
     let (corner, _) = line::legend_corner(&p, Some((1.0, 473.0)), Some((80.98, 184.04)), 790);
     assert!(
         matches!(corner, SeriesLabelPosition::UpperLeft),
@@ -625,21 +632,7 @@ fn legend_avoids_a_long_flat_two_point_line() {
         (348.0, 188.6),
         (385.0, 188.6),
     ];
-    let p = LinePlot {
-        title: "convergence".into(),
-        x_label: "model evaluations".into(),
-        y_label: "best feasible F [Hz]".into(),
-        series: vec![
-            series("trust_region", SeriesKind::Step, rise),
-            series(
-                "study design",
-                SeriesKind::Line,
-                vec![(1.0, 81.0), (385.0, 81.0)],
-            ),
-        ],
-        log_x: false,
-        log_y: false,
-    };
+    let p = convergence_plot(rise, 81.0);
     // the data bounds, as `LinePlot::paint` passes them
     let (corner, _) = line::legend_corner(&p, Some((1.0, 385.0)), Some((81.0, 188.6)), 790);
     assert!(
@@ -690,21 +683,10 @@ fn legend_goes_beside_a_plot_with_no_free_corner() {
     let fig = line_plot(&p).unwrap();
     assert!(fig.png.len() > 1000 && fig.svg.contains("32.0 kg"));
 
-    let one = LinePlot {
-        series: vec![
-            series(
-                "trust_region",
-                SeriesKind::Step,
-                vec![(1.0, 81.0), (40.0, 150.0), (100.0, 180.0), (473.0, 184.0)],
-            ),
-            series(
-                "study design",
-                SeriesKind::Line,
-                vec![(1.0, 80.98), (473.0, 80.98)],
-            ),
-        ],
-        ..p
-    };
+    let one = convergence_plot(
+        vec![(1.0, 81.0), (40.0, 150.0), (100.0, 180.0), (473.0, 184.0)],
+        80.98,
+    );
     let place = line::legend_place(&one, Some((1.0, 473.0)), Some((80.98, 184.0)), 790);
     assert!(
         matches!(
