@@ -348,3 +348,113 @@ fn every_front_point_carries_its_certified_minimum() {
         );
     }
 }
+
+/// The exchange method (`refine_poses`, tests/studies/refine.toml: the CI problem on a 5 x 5
+/// grid, 13 poses). Reference: the least f1 over the 65 x 65 polar grid of the cone, by brute
+/// force. The grid's optimum (round 1) does not hold: its polar minimum lies more than the
+/// tolerance below its F. The refined optimum does: its polar minimum is within the tolerance
+/// (1e-4) and the 0.05 % of certification accuracy of its F. Bookkeeping checked alongside:
+/// every added pose is the previous round's certified worst pose, the pose set grows by one a
+/// round, and the evaluation counts add up.
+#[test]
+fn refine_poses_makes_the_optimum_hold_off_the_grid() {
+    let study = Study::load("tests/studies/refine.toml").unwrap();
+    let r = kedopt::run::optimise::run(&study, &Context::quiet(Executor::plain()))
+        .unwrap()
+        .results;
+    let rf = r.refinement.as_ref().expect("refine_poses = true");
+    assert!(rf.accepted, "{rf:?}");
+    assert!(
+        rf.rounds.len() >= 2,
+        "the coarse grid's optimum needs a pose added"
+    );
+    let n_grid = study.samples.len();
+    for (k, round) in rf.rounds.iter().enumerate() {
+        assert_eq!(round.poses, n_grid + k);
+        assert_eq!(round.added, k + 1 < rf.rounds.len());
+        if round.added {
+            assert_eq!(rf.added_poses[k], round.certified.pose);
+        }
+    }
+    assert_eq!(rf.added_poses.len(), rf.rounds.len() - 1);
+    assert_eq!(r.f1_hz.len(), n_grid + rf.added_poses.len());
+    let sum: usize = rf.rounds.iter().map(|k| k.evaluations).sum();
+    assert_eq!(r.evaluations, sum);
+    assert_eq!(rf.extra_evaluations, sum - rf.rounds[0].evaluations);
+    assert!(rf.rounds[1].reused > 0, "the second round reuses records");
+
+    let tilt = 30f64.to_radians();
+    let design_of = |m: &std::collections::BTreeMap<String, f64>| {
+        let mut d = study.design().clone();
+        for (k, v) in m {
+            d.set(k, *v).unwrap();
+        }
+        d
+    };
+    // Round 1's optimum: the design the grid alone gives (the CI baseline's, 146.280 Hz).
+    let p = KedProblem::from_study(&study);
+    let first = &rf.rounds[0];
+    let x1: Vec<f64> = {
+        // its design is not stored in the round; rerun the grid problem's optimisation
+        let mut s1 = study.clone();
+        let o = s1.file.optimise.as_mut().unwrap();
+        o.refine_poses = false;
+        o.refine_rounds = None;
+        o.refine_budget = None;
+        let r1 = kedopt::run::optimise::run(&s1, &Context::quiet(Executor::plain()))
+            .unwrap()
+            .results;
+        assert_eq!(
+            r1.objective_hz, first.objective_hz,
+            "round 1 is the plain run"
+        );
+        p.names().iter().map(|n| r1.design[n]).collect()
+    };
+    let polar1 = polar_min_of(&p.design(&x1), study.model(), tilt, 65);
+    assert!(
+        polar1 < (1.0 - rf.tolerance) * first.objective_hz,
+        "the grid's optimum holds already ({polar1} vs {}): the test would prove nothing",
+        first.objective_hz
+    );
+    let polar = polar_min_of(&design_of(&r.design), study.model(), tilt, 65);
+    assert!(
+        polar >= (1.0 - rf.tolerance - 5e-4) * r.objective_hz,
+        "refined F {} vs 65 x 65 polar minimum {polar}",
+        r.objective_hz
+    );
+    let c = r.optimum.certified.as_ref().unwrap();
+    assert!(c.certified_hz >= (1.0 - rf.tolerance) * r.objective_hz);
+}
+
+/// `compare_slenderness` runs the same problem again with that rule: the variant's members
+/// all keep it (those a free variable sizes), and it is reported beside the study's optimum.
+#[test]
+fn compare_slenderness_reports_the_constrained_optimum() {
+    let src = SLENDER_STUDY.replace("min_slenderness = 6.0", "compare_slenderness = 6.0");
+    let study = Study::from_source("compare.toml", &src).unwrap();
+    let r = kedopt::run::optimise::run(&study, &Context::quiet(Executor::plain()))
+        .unwrap()
+        .results;
+    let v = r.slenderness_variant.as_ref().expect("compare_slenderness");
+    assert_eq!(v.min_slenderness, Some(6.0));
+    assert_eq!(r.min_slenderness, None);
+    let tol = 1.0 - 1e-8;
+    assert!(
+        v.design["l_ab"] / v.design["link.h"] >= 6.0 * tol,
+        "{:?}",
+        v.design
+    );
+    assert!(
+        r.design["l_ab"] / r.design["link.h"] < 6.0,
+        "the rule binds: {:?}",
+        r.design
+    );
+    assert!(
+        v.objective_hz < r.objective_hz,
+        "a binding rule costs frequency"
+    );
+    assert!(v.certified.certified_hz <= v.grid_hz * (1.0 + 1e-12));
+    let md = String::from_utf8(kedopt::report::render::optimise(&r).unwrap()[0].1.clone()).unwrap();
+    assert!(md.contains("## The slenderness rule"), "{md}");
+    assert!(md.contains("`min_slenderness = 6`"), "{md}");
+}

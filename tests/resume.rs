@@ -23,10 +23,30 @@ fn results(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
 }
 
+/// Rows of run `run` in the history.
+fn rows_of_run(dir: &Path, run: usize) -> usize {
+    let prefix = format!("{run},");
+    std::fs::read_to_string(dir.join("history.csv"))
+        .map(|s| s.lines().filter(|l| l.starts_with(&prefix)).count())
+        .unwrap_or(0)
+}
+
 fn interrupted_then_resumed(signal: &str) {
-    let full = tmp(&format!("resume-full-{signal}"));
+    interrupted_then_resumed_at(STUDY, signal, &|dir| rows(dir) >= 12);
+}
+
+/// Run `study` in full, then again killed by `signal` once `ready` holds for its output
+/// folder, then resumed: the resumed run ends as the full one did.
+fn interrupted_then_resumed_at(study: &str, signal: &str, ready: &dyn Fn(&Path) -> bool) {
+    let stem = Path::new(study)
+        .file_stem()
+        .unwrap()
+        .to_string_lossy()
+        .to_string();
+    let study_path = study;
+    let full = tmp(&format!("{stem}-full-{signal}"));
     let out = kedopt()
-        .args(["run", STUDY, "-o"])
+        .args(["run", study_path, "-o"])
         .arg(&full)
         .output()
         .unwrap();
@@ -37,16 +57,16 @@ fn interrupted_then_resumed(signal: &str) {
     );
     let total = rows(&full);
 
-    let part = tmp(&format!("resume-part-{signal}"));
+    let part = tmp(&format!("{stem}-part-{signal}"));
     let child = kedopt()
-        .args(["run", STUDY, "-o"])
+        .args(["run", study_path, "-o"])
         .arg(&part)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let t = Instant::now();
-    while rows(&part) < 12 && t.elapsed() < Duration::from_secs(120) {
+    while !ready(&part) && t.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(2));
     }
     let status = Command::new("kill")
@@ -63,14 +83,14 @@ fn interrupted_then_resumed(signal: &str) {
     );
     assert!(err.contains("--resume"), "says how to resume: {err}");
     // Issue 14 item 1: the hint repeats the option that chose the output folder.
-    let hint = format!("kedopt run {STUDY} -o {} --resume", part.display());
+    let hint = format!("kedopt run {study_path} -o {} --resume", part.display());
     assert!(
         err.contains(&hint),
         "the hint repeats -o: want `{hint}` in {err}"
     );
     let kept = rows(&part);
     assert!(
-        kept >= 12 && kept < total,
+        ready(&part) && kept < total,
         "interrupted part way: {kept} of {total} rows"
     );
 
@@ -83,7 +103,7 @@ fn interrupted_then_resumed(signal: &str) {
     drop(f);
 
     let out = kedopt()
-        .args(["run", STUDY, "--resume", "-o"])
+        .args(["run", study_path, "--resume", "-o"])
         .arg(&part)
         .output()
         .unwrap();
@@ -95,6 +115,20 @@ fn interrupted_then_resumed(signal: &str) {
     assert_eq!(a["objective_hz"], b["objective_hz"]);
     assert_eq!(a["evaluations"], b["evaluations"], "same evaluation count");
     assert_eq!(rows(&part), total, "no evaluation repeated or lost");
+    assert_eq!(
+        a["refinement"], b["refinement"],
+        "the same refinement rounds"
+    );
+}
+
+/// Issue 13: a run with `refine_poses` killed in its third round (two poses added, the
+/// history's rows of different lengths) resumes to the uninterrupted result, rounds and
+/// added poses included.
+#[test]
+fn refine_poses_run_interrupted_in_a_later_round_resumes() {
+    interrupted_then_resumed_at("tests/studies/resume-refine.toml", "INT", &|dir| {
+        rows_of_run(dir, 2) >= 5
+    });
 }
 
 #[test]

@@ -5,7 +5,9 @@
 //! Columns: `run, id, solver, <one per variable>, objective_hz, mass_kg, feasible, wall_s,
 //! error, violation, f1_p0 .. f1_p{n-1}` (f1 at every pose, needed to rebuild the per-pose
 //! models), then `f2_p0 .. f2_p{n-1}` (the second frequency, empty where the problem gives
-//! none). `violation` names the constraint an evaluated but infeasible design breaks (a
+//! none). A record of a run with fewer poses than the header (an exchange method's earlier
+//! round, whose pose set was still growing) leaves the trailing cells empty and reads back
+//! with its own pose count. `violation` names the constraint an evaluated but infeasible design breaks (a
 //! solver's probe beyond the mass cap, say); it is empty for feasible designs.
 
 use std::fs::File;
@@ -237,20 +239,21 @@ fn parse_row(line: &str, n: usize, poses: usize) -> Option<(usize, Record)> {
     let cells: Vec<&str> = (0..poses)
         .map(|p| rec.get(9 + n + p).unwrap_or(""))
         .collect();
+    // Trailing empty cells are poses the record's run did not have.
     let parse = |cells: &[&str]| -> Option<Vec<f64>> {
-        if cells.iter().all(|c| c.is_empty()) {
-            Some(vec![])
-        } else {
-            cells.iter().map(|c| c.parse().ok()).collect()
-        }
+        let used = cells
+            .iter()
+            .rposition(|c| !c.is_empty())
+            .map_or(0, |k| k + 1);
+        cells[..used].iter().map(|c| c.parse().ok()).collect()
     };
     let per_pose = parse(&cells)?;
     let cells2: Vec<&str> = (0..poses)
         .map(|p| rec.get(9 + n + poses + p).unwrap_or(""))
         .collect();
     let second = parse(&cells2)?;
-    // An evaluated design carries its objective and every pose's value.
-    if (objective.is_some() && per_pose.len() != poses) || (feasible && objective.is_none()) {
+    // An evaluated design carries its objective and every pose's value (of its run's poses).
+    if (objective.is_some() && per_pose.is_empty()) || (feasible && objective.is_none()) {
         return None;
     }
     Some((
@@ -341,6 +344,19 @@ mod tests {
         assert_eq!(rep.records[1].1.error, bad.error);
         assert_eq!(rep.records[1].0, 1);
         truncate_to(&path, rep.valid_len).unwrap();
+        // A record of a run with fewer poses (an exchange round) reads back with its own.
+        let short = Record {
+            id: 6,
+            per_pose: vec![80.5, 90.0],
+            second: vec![81.5, 91.0],
+            ..r.clone()
+        };
+        let mut w = HistoryWriter::append(&path, 3).unwrap();
+        w.write(2, &short).unwrap();
+        drop(w);
+        let rep = read(&path, &names, 3).unwrap();
+        assert_eq!(rep.records[2].1.per_pose, short.per_pose);
+        assert_eq!(rep.records[2].1.second, short.second);
         assert_eq!(read(&path, &names, 3).unwrap().warnings.len(), 0);
         assert!(read(&path, &names[..1], 3).is_err());
     }

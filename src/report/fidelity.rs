@@ -151,6 +151,180 @@ pub fn paper_trust_md(r: &crate::results::PaperResults) -> String {
     s
 }
 
+/// The exchange method's rounds: pose set, F, certified F, evaluations, and the pose added.
+pub fn refinement_md(r: &crate::results::Refinement) -> String {
+    let pose = |p: &crate::results::PoseAt| {
+        format!(
+            "theta1 {:.3}, theta2 {:.3} deg (tilt {:.2})",
+            p.theta1_deg, p.theta2_deg, p.tilt_deg
+        )
+    };
+    let rows: Vec<Vec<String>> = r
+        .rounds
+        .iter()
+        .map(|k| {
+            let c = &k.certified;
+            vec![
+                (k.round + 1).to_string(),
+                k.poses.to_string(),
+                k.evaluations.to_string(),
+                if k.round == 0 {
+                    "-".into()
+                } else {
+                    k.reused.to_string()
+                },
+                k.status.to_string(),
+                format!("{:.3}", k.objective_hz),
+                format!("{:.3}", c.certified_hz),
+                format!(
+                    "{:.3}",
+                    100.0 * (k.objective_hz - c.certified_hz) / k.objective_hz
+                ),
+                if k.added {
+                    format!("added: {}", pose(&c.pose))
+                } else {
+                    "-".into()
+                },
+            ]
+        })
+        .collect();
+    let mut s = md_table(
+        &[
+            "round",
+            "poses",
+            "evaluations",
+            "records reused",
+            "status",
+            "F on the poses [Hz]",
+            "certified F [Hz]",
+            "gap [%]",
+            "worst pose",
+        ],
+        &rows,
+    );
+    let first = r.rounds.first();
+    let last = r.rounds.last();
+    if let (Some(a), Some(b)) = (first, last) {
+        s.push_str(&format!(
+            "\n{} The optimum holds **{:.3} Hz** over the continuous workspace, against {:.3} Hz for the grid's optimum ({:+.3} %), at a cost of **{} model evaluations** beyond the first round's {} ({:+.0} %) and {} pose solves for certifications and reused records (about {:.0} evaluations' worth at {} poses each).\n",
+            if r.accepted {
+                format!(
+                    "Accepted: the last optimum's certified minimum lies within {} % of its F.",
+                    100.0 * r.tolerance
+                )
+            } else {
+                format!(
+                    "**Not accepted:** after {} added poses (`refine_rounds`) the gap is still above {} %.",
+                    r.added_poses.len(),
+                    100.0 * r.tolerance
+                )
+            },
+            b.certified.certified_hz,
+            a.certified.certified_hz,
+            100.0 * (b.certified.certified_hz / a.certified.certified_hz - 1.0),
+            r.extra_evaluations,
+            a.evaluations,
+            100.0 * r.extra_evaluations as f64 / a.evaluations.max(1) as f64,
+            r.pose_solves,
+            r.pose_solves as f64 / a.poses.max(1) as f64,
+            a.poses
+        ));
+    }
+    s.push_str(&format!(
+        "\nEach round after the first starts at the last optimum, with at most {} evaluations, and reuses the earlier records near it, each solved at the added pose. F is the worst case over the round's poses, so it drops where a pose is added (as in the convergence plot).\n",
+        r.budget_per_round
+    ));
+    s
+}
+
+/// The study's optimum beside the optimum with another `min_slenderness`: F, certified F,
+/// mass, and every group's slenderness.
+pub fn slenderness_comparison_md(
+    min_slenderness: Option<f64>,
+    optimum: &crate::results::DesignReport,
+    evaluations: usize,
+    v: &crate::results::VariantOptimum,
+) -> String {
+    let rule = |m: Option<f64>| match m {
+        Some(s) => format!("`min_slenderness = {s}`"),
+        None => "no slenderness rule".to_string(),
+    };
+    let (a, b) = (rule(min_slenderness), rule(v.min_slenderness));
+    let least = |rows: &[SlendernessRow]| {
+        rows.iter()
+            .min_by(|x, y| x.slenderness.total_cmp(&y.slenderness))
+            .map(|r| format!("{:.2} (`{}`)", r.slenderness, r.group))
+            .unwrap_or_default()
+    };
+    let stubby = |rows: &[SlendernessRow]| rows.iter().filter(|r| r.stubby()).count();
+    let oc = optimum.certified.as_ref();
+    let mut rows = vec![
+        vec![
+            "F on the grid [Hz]".into(),
+            format!("{:.3}", optimum.objective_hz),
+            format!("{:.3}", v.grid_hz),
+            format!("{:+.2} %", 100.0 * (v.grid_hz / optimum.objective_hz - 1.0)),
+        ],
+        vec![
+            "certified F [Hz]".into(),
+            oc.map_or("-".into(), |c| format!("{:.3}", c.certified_hz)),
+            format!("{:.3}", v.certified.certified_hz),
+            oc.map_or(String::new(), |c| {
+                format!(
+                    "{:+.2} %",
+                    100.0 * (v.certified.certified_hz / c.certified_hz - 1.0)
+                )
+            }),
+        ],
+        vec![
+            "mass [kg]".into(),
+            format!("{:.3}", optimum.mass_kg.total),
+            format!("{:.3}", v.mass_kg),
+            String::new(),
+        ],
+        vec![
+            "evaluations".into(),
+            evaluations.to_string(),
+            format!("{} ({})", v.evaluations, v.status),
+            String::new(),
+        ],
+        vec![
+            "least span / side".into(),
+            least(&optimum.slenderness),
+            least(&v.slenderness),
+            String::new(),
+        ],
+        vec![
+            format!("members below {STUBBY_SLENDERNESS}"),
+            stubby(&optimum.slenderness).to_string(),
+            stubby(&v.slenderness).to_string(),
+            String::new(),
+        ],
+    ];
+    for r in &optimum.slenderness {
+        if let Some(w) = v.slenderness.iter().find(|w| w.group == r.group) {
+            let mark = |x: &SlendernessRow| {
+                if x.stubby() {
+                    format!("**{:.2}**", x.slenderness)
+                } else {
+                    format!("{:.2}", x.slenderness)
+                }
+            };
+            rows.push(vec![
+                format!("`{}` span / side", r.group),
+                mark(r),
+                mark(w),
+                String::new(),
+            ]);
+        }
+    }
+    let mut s = md_table(&["", &format!("this study ({a})"), &b, "change"], &rows);
+    s.push_str(&format!(
+        "\nThe same problem (start, bounds, mass cap, budget, seed, pose refinement) optimised a second time with {b}: what the beam-theory rule costs in frequency. The slenderness rule is a linear constraint on each member's span and larger section side.\n"
+    ));
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -329,19 +329,45 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
     md.push_str(&format!("# Optimisation: `{}`\n\n", r.provenance.study));
     md.push_str(&provenance_md(&r.provenance));
     let notes = solver_notes(&r.message);
+    // With pose refinement the status is the first round's (the optimisation proper); the
+    // later rounds' are in the refinement table.
+    let (status, refined, poses) = match &r.refinement {
+        Some(rf) => {
+            let added = rf.added_poses.len();
+            let grid = r.f1_hz.len() - added;
+            (
+                r.status.to_string(),
+                format!(
+                    ", then pose refinement **{}** with {added} added pose{} ({} evaluations)",
+                    if rf.accepted {
+                        "accepted"
+                    } else {
+                        "not accepted"
+                    },
+                    if added == 1 { "" } else { "s" },
+                    rf.extra_evaluations
+                ),
+                format!("{grid} workspace poses and the {added} that pose refinement added"),
+            )
+        }
+        None => (
+            r.status.to_string(),
+            String::new(),
+            format!("{} workspace poses", r.f1_hz.len()),
+        ),
+    };
     md.push_str(&format!(
-        "\nSolver `{}`: **{}** after {} model evaluations in {:.1} s ({} iterations, {} failed QP steps{}).\n\n\
-         Maximise F = {} over {} workspace poses, subject to total mass <= {:.3} kg{}.\n\n\
+        "\nSolver `{}`: **{}**{refined}; {} model evaluations in {:.1} s ({} iterations, {} failed QP steps{}).\n\n\
+         Maximise F = {} over {poses}, subject to total mass <= {:.3} kg{}.\n\n\
          **F = {:.3} Hz at {:.3} kg** ({base}: {:.3} Hz at {:.3} kg).\n",
         solver_label(&r.solver),
-        r.status,
+        status,
         r.evaluations,
         r.wall_s,
         r.iterations,
         r.qp_failures,
         if notes.is_empty() { String::new() } else { format!("; {notes}") },
         objective_label(&r.objective),
-        r.f1_hz.len(),
         r.mass_max_kg,
         linear_clause(&r.constraints),
         r.objective_hz,
@@ -426,6 +452,27 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         ("Optimum", &r.optimum),
         ("Study design", &r.baseline),
     ]));
+    if let Some(rf) = &r.refinement {
+        md.push_str(
+            "
+## Pose refinement (exchange method)
+
+",
+        );
+        md.push_str(&super::fidelity::refinement_md(rf));
+    }
+    if let Some(v) = &r.slenderness_variant {
+        md.push_str(&format!(
+            "\n## The slenderness rule: this optimum beside the one with `min_slenderness = {}`\n\n",
+            v.min_slenderness.map_or("none".into(), |s| s.to_string())
+        ));
+        md.push_str(&super::fidelity::slenderness_comparison_md(
+            r.min_slenderness,
+            &r.optimum,
+            r.evaluations,
+            v,
+        ));
+    }
     md.push_str(
         "\nEvery evaluation is in `history.csv`; `results.json` holds everything shown here.\n",
     );

@@ -14,7 +14,7 @@ pub use constraints::{CheckTolerances, ConstraintRow, Tolerance};
 pub use fidelity::{
     BeamComparison, BeamRow, CertifiedMinimum, PoseAt, SlendernessRow, STUBBY_SLENDERNESS,
 };
-pub use optimise::{OptimiseResults, VariableRow};
+pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};
 pub use solvers::{PeerRun, Peers, SolverRun, SolverSummary, SolversResults};

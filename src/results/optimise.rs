@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::{ConstraintRow, DesignReport, Provenance};
+use super::{CertifiedMinimum, ConstraintRow, DesignReport, PoseAt, Provenance, SlendernessRow};
 use crate::optim::Status;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -57,4 +57,69 @@ pub struct OptimiseResults {
     /// files written before: check then uses the same built-in rules).
     #[serde(default)]
     pub check_tolerances: Option<super::CheckTolerances>,
+    /// The study's `min_slenderness` (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_slenderness: Option<f64>,
+    /// `refine_poses`: the exchange method's rounds (absent without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<Refinement>,
+    /// `compare_slenderness`: the optimum of the same problem with that `min_slenderness`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slenderness_variant: Option<VariantOptimum>,
+}
+
+/// One round of the exchange method: an optimisation on the round's pose set, its optimum
+/// certified over the continuous workspace.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RefineRound {
+    /// 0: the study's grid; k: the grid and k added poses.
+    pub round: usize,
+    pub poses: usize,
+    /// New model evaluations of the round (designs, all its poses each).
+    pub evaluations: usize,
+    /// Earlier records near the round's start, each solved at the new pose and reused.
+    pub reused: usize,
+    pub status: Status,
+    /// F over the round's pose set at the round's optimum [Hz].
+    pub objective_hz: f64,
+    pub mass_kg: f64,
+    /// The round's optimum over the continuous workspace.
+    pub certified: CertifiedMinimum,
+    /// The certified worst pose joined the pose set for the next round.
+    pub added: bool,
+}
+
+/// The exchange method (`refine_poses`): the pose set grown by each optimum's certified worst
+/// pose until the certified minimum is within `tolerance` of F.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Refinement {
+    pub tolerance: f64,
+    pub rounds_max: usize,
+    pub budget_per_round: usize,
+    /// The last optimum's certified minimum is within the tolerance of its F.
+    pub accepted: bool,
+    pub rounds: Vec<RefineRound>,
+    /// The poses added, in order.
+    pub added_poses: Vec<PoseAt>,
+    /// Model evaluations of the rounds after the first (the method's cost).
+    pub extra_evaluations: usize,
+    /// Pose solves of the rounds' certifications and of the reused records' new poses.
+    pub pose_solves: usize,
+}
+
+/// The optimum of a variant of the study's problem (`compare_slenderness`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantOptimum {
+    pub min_slenderness: Option<f64>,
+    pub status: Status,
+    /// New model evaluations, every refinement round included.
+    pub evaluations: usize,
+    /// F on the run's pose set (the grid, and the added poses with `refine_poses`) [Hz].
+    pub objective_hz: f64,
+    /// F on the study's grid alone [Hz].
+    pub grid_hz: f64,
+    pub mass_kg: f64,
+    pub certified: CertifiedMinimum,
+    pub design: BTreeMap<String, f64>,
+    pub slenderness: Vec<SlendernessRow>,
 }

@@ -151,7 +151,7 @@ impl Space {
     }
 }
 
-fn pose_at(p: Pose) -> PoseAt {
+pub(crate) fn pose_at(p: Pose) -> PoseAt {
     let w = p.w();
     PoseAt {
         theta1_deg: p.theta1.to_degrees(),
@@ -248,6 +248,21 @@ pub fn certify_minimum(
     grid_f1: &[f64],
     exec: &Executor,
 ) -> Result<CertifiedMinimum, AnalysisError> {
+    certify_worst(design, model, ws, samples, grid_f1, &[], exec).map(|(c, _)| c)
+}
+
+/// As [`certify_minimum`], with the pose where the least f1 was found, exactly as solved
+/// (the exchange method adds it to the pose set), and a local search from each of `extra`
+/// too (the poses an exchange method added: where earlier designs had their minimum).
+pub fn certify_worst(
+    design: &Design,
+    model: ModelSpec,
+    ws: &Workspace,
+    samples: &[Sample],
+    grid_f1: &[f64],
+    extra: &[Pose],
+    exec: &Executor,
+) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
     init_threads();
     assert_eq!(samples.len(), grid_f1.len(), "one f1 per grid sample");
     let space = Space::of(ws);
@@ -283,6 +298,15 @@ pub fn certify_minimum(
     for &g in &order[..starts] {
         search.interior(space.coords(&samples[g]), grid_f1[g])?;
     }
+    for p in extra {
+        let w = p.w();
+        let u = match space {
+            Space::Disk { .. } => [w.x, w.y],
+            Space::Rect { .. } => [p.theta1, p.theta2],
+        };
+        let f = search.f1(u)?;
+        search.interior(u, f)?;
+    }
     let mut rim_order: Vec<usize> = (0..rim_f1.len()).collect();
     rim_order.sort_by(|&a, &b| rim_f1[a].total_cmp(&rim_f1[b]));
     for &k in &rim_order[..BOUNDARY_STARTS.min(rim_order.len())] {
@@ -291,19 +315,23 @@ pub fn certify_minimum(
 
     let (certified_hz, u) = search.best;
     let gap_hz = grid_hz - certified_hz;
-    Ok(CertifiedMinimum {
-        grid_hz,
-        grid_pose: pose_at(samples[g0].pose),
-        certified_hz,
-        pose: pose_at(space.pose(u)),
-        on_boundary: space.on_boundary(u),
-        gap_hz,
-        gap_percent: 100.0 * gap_hz / grid_hz,
-        boundary_samples: BOUNDARY_SAMPLES,
-        starts: starts + BOUNDARY_STARTS.min(rim_f1.len()),
-        evaluations: search.evaluations,
-        model: model_label(model),
-    })
+    let worst = space.pose(u);
+    Ok((
+        CertifiedMinimum {
+            grid_hz,
+            grid_pose: pose_at(samples[g0].pose),
+            certified_hz,
+            pose: pose_at(space.pose(u)),
+            on_boundary: space.on_boundary(u),
+            gap_hz,
+            gap_percent: 100.0 * gap_hz / grid_hz,
+            boundary_samples: BOUNDARY_SAMPLES,
+            starts: starts + extra.len() + BOUNDARY_STARTS.min(rim_f1.len()),
+            evaluations: search.evaluations,
+            model: model_label(model),
+        },
+        worst,
+    ))
 }
 
 /// The FE model as reports name it.

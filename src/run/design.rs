@@ -42,22 +42,26 @@ pub fn slenderness(d: &Design) -> Vec<SlendernessRow> {
 }
 
 /// The certified minimum of f1 over the study's workspace ([`super::certify`]), from the
-/// f1 of `map` (the study's grid).
+/// f1 of `map` (the study's grid), searching from the `extra` poses too (an exchange
+/// method's).
 pub fn certified(
     design: &Design,
     study: &Study,
     map: &MapData,
+    extra: &[Pose],
     exec: &Executor,
 ) -> Result<CertifiedMinimum, AnalysisError> {
     let f1: Vec<f64> = map.points.iter().map(|p| p.frequencies_hz[0]).collect();
-    super::certify::certify_minimum(
+    super::certify::certify_worst(
         design,
         study.model(),
         &study.workspace,
         &study.samples,
         &f1,
+        extra,
         exec,
     )
+    .map(|(c, _)| c)
 }
 
 /// Every design value by its study key.
@@ -177,7 +181,8 @@ pub fn design_report(
     let s = modal_summary(d, study, 4, &problem.executor)?;
     let f1_hz: Vec<f64> = s.map.points.iter().map(|p| p.frequencies_hz[0]).collect();
     let objective_hz = problem.aggregate.apply(&f1_hz).unwrap_or(f64::NAN);
-    let certified = certified(d, study, &s.map, &problem.executor)?;
+    let extra = &problem.poses[study.samples.len().min(problem.poses.len())..];
+    let certified = certified(d, study, &s.map, extra, &problem.executor)?;
     Ok(DesignReport {
         design: design_map(d),
         objective_hz,

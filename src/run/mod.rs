@@ -12,6 +12,7 @@ pub mod design;
 pub mod optimise;
 pub mod paper;
 pub mod pareto;
+pub mod refine;
 pub mod shapes;
 pub mod solve;
 pub mod solvers;

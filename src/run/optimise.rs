@@ -2,56 +2,86 @@
 //! optimum analysed beside the study's design.
 
 use super::constraints::{check_tolerances, constraint_rows, violations};
-use super::design::{design_map, design_report};
-use super::solve::{convergence, feasible_problem, make_solver, run_solver};
+use super::design::{design_map, design_report, slenderness};
+use super::refine::optimise_refined;
+use super::solve::{feasible_problem, make_solver};
 use super::{objective_name, provenance, Context, Finished, RunError};
-use crate::optim::{Problem, Status};
-use crate::results::{OptimiseResults, VariableRow};
+use crate::ked::KedProblem;
+use crate::optim::{Problem, Record, Solver, Status};
+use crate::results::{OptimiseResults, VariableRow, VariantOptimum};
 use crate::study::Study;
 
 /// Run an optimisation study.
 pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, RunError> {
     let o = study.file.optimise.as_ref().expect("validated");
-    let (problem, replayed) = feasible_problem(study, ctx)?;
+    let rounds_max = o.refine_rounds();
+    let (problem, replayed) = feasible_problem(study, ctx, rounds_max)?;
     let names = problem.names();
     let poses = problem.poses.len();
     let solver = make_solver(&o.solver, &o.trust_region);
+    let mut warm = o.trust_region.clone();
+    warm.rho_begin = (super::refine::WARM_RADIUS * warm.rho_begin).max(warm.rho_end);
+    let warm = make_solver(&o.solver, &warm);
     ctx.monitor.note(&format!(
-        "optimising `{}`: {} variables, {poses} poses, mass cap {:.3} kg, budget {} evaluations, solver {}",
+        "optimising `{}`: {} variables, {poses} poses, mass cap {:.3} kg, budget {} evaluations, solver {}{}",
         study.name(),
         names.len(),
         problem.mass_max,
         o.budget,
-        solver.name()
+        solver.name(),
+        if rounds_max > 0 {
+            format!(
+                "; refine_poses: up to {rounds_max} poses added, {} evaluations each",
+                o.refine_budget()
+            )
+        } else {
+            String::new()
+        }
     ));
-    let out = run_solver(
+    let out = optimise_refined(
+        study,
         ctx,
         &problem,
         solver.as_ref(),
-        study.file.study.seed,
+        warm.as_ref(),
         o.budget,
-        vec![],
         &replayed,
         0,
         study.name(),
-    );
+    )?;
     let interrupted = ctx.interrupted();
-    let Some(best) = out.outcome.best.clone() else {
+    let Some(best) = out.best.clone() else {
         if interrupted {
             return Err(RunError::Interrupted("no feasible design yet; ".into()));
         }
         return Err(RunError::Failed(format!(
             "no feasible design was found ({}: {})",
-            out.outcome.status, out.outcome.message
+            out.status, out.message
         )));
     };
     ctx.monitor.note(&format!(
         "best F = {:.3} Hz at {:.3} kg after {} evaluations ({})",
         best.objective.unwrap_or(f64::NAN),
         best.mass,
-        out.outcome.evaluations,
-        out.outcome.status
+        out.evaluations,
+        out.status
     ));
+    // The comparison run: run index after the refinement rounds.
+    let slenderness_variant = match o.compare_slenderness {
+        Some(s) if !interrupted => Some(variant(
+            study,
+            ctx,
+            &problem,
+            solver.as_ref(),
+            warm.as_ref(),
+            s,
+            &replayed,
+            rounds_max + 1,
+        )?),
+        _ => None,
+    };
+    let interrupted = ctx.interrupted();
+    let problem = out.problem.clone();
     let base = design_report(study, &problem, study.design())
         .map_err(RunError::analysis("the study's design cannot be analysed"))?;
     let opt_design = problem.design(&best.x);
@@ -69,18 +99,18 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
         status: if interrupted {
             Status::Interrupted
         } else {
-            out.outcome.status
+            out.status
         },
-        message: out.outcome.message.clone(),
+        message: out.message.clone(),
         design: design_map(&opt_design),
         objective_hz: best.objective.unwrap_or(f64::NAN),
         mass_kg: best.mass,
         mass_max_kg: problem.mass_max,
         f1_hz: best.per_pose.clone(),
-        evaluations: out.outcome.evaluations,
-        iterations: out.outcome.iterations,
-        qp_failures: out.outcome.qp_failures,
-        wall_s: out.reported_wall_s(),
+        evaluations: out.evaluations,
+        iterations: out.iterations,
+        qp_failures: out.qp_failures,
+        wall_s: out.wall_s,
         variables: names
             .iter()
             .enumerate()
@@ -92,16 +122,90 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
                 optimum: best.x[i],
             })
             .collect(),
-        convergence: convergence(&out.history),
+        convergence: out.convergence.clone(),
         baseline: base,
         optimum: opt,
         constraints: constraint_rows(study, problem.mass_max, study.design(), &opt_design),
         baseline_violations: violations(study, &problem, problem.mass_max, study.design()),
         check_tolerances: Some(check_tolerances(study)),
+        min_slenderness: o.min_slenderness,
+        refinement: out.refinement.clone(),
+        slenderness_variant,
     };
     Ok(Finished {
         results,
         interrupted,
+    })
+}
+
+/// The study's problem optimised with `min_slenderness = s` instead (same start, budget,
+/// seed and refinement; runs from `run` on in the history), its optimum certified.
+#[allow(clippy::too_many_arguments)]
+fn variant(
+    study: &Study,
+    ctx: &Context,
+    problem: &KedProblem,
+    solver: &dyn Solver,
+    warm: &dyn Solver,
+    s: f64,
+    replayed: &[(usize, Record)],
+    run: usize,
+) -> Result<VariantOptimum, RunError> {
+    let o = study.file.optimise.as_ref().expect("validated");
+    let mut p = problem.clone();
+    p.min_slenderness = Some(s);
+    let label = format!("{} with min_slenderness = {s}", study.name());
+    ctx.monitor.note(&format!("comparison run: {label}"));
+    let out = optimise_refined(
+        study, ctx, &p, solver, warm, o.budget, replayed, run, &label,
+    )?;
+    let Some(best) = out.best.clone() else {
+        if ctx.interrupted() {
+            return Err(RunError::Interrupted(
+                "the comparison run had no feasible design yet; ".into(),
+            ));
+        }
+        return Err(RunError::Failed(format!(
+            "the comparison run with min_slenderness = {s} found no feasible design ({}: {})",
+            out.status, out.message
+        )));
+    };
+    let p = &out.problem;
+    let n_grid = study.samples.len();
+    let d = p.design(&best.x);
+    let (certified, _) = super::certify::certify_worst(
+        &d,
+        p.model,
+        &study.workspace,
+        &study.samples,
+        &best.per_pose[..n_grid],
+        &p.poses[n_grid..],
+        &p.executor,
+    )
+    .map_err(RunError::analysis(
+        "the comparison optimum cannot be certified",
+    ))?;
+    ctx.monitor.note(&format!(
+        "with min_slenderness = {s}: F = {:.3} Hz (certified {:.3}) at {:.3} kg after {} evaluations ({})",
+        best.objective.unwrap_or(f64::NAN),
+        certified.certified_hz,
+        best.mass,
+        out.evaluations,
+        out.status
+    ));
+    Ok(VariantOptimum {
+        min_slenderness: Some(s),
+        status: out.status,
+        evaluations: out.evaluations,
+        objective_hz: best.objective.unwrap_or(f64::NAN),
+        grid_hz: p
+            .aggregate
+            .apply(&best.per_pose[..n_grid])
+            .unwrap_or(f64::NAN),
+        mass_kg: best.mass,
+        certified,
+        design: design_map(&d),
+        slenderness: slenderness(&d),
     })
 }
 

@@ -30,7 +30,8 @@ pub fn run(study: &Study, exec: &Executor) -> Result<PaperResults, RunError> {
             frequencies_hz: r.frequencies_hz(),
         });
     }
-    let certified = certified(&design, study, &s.map, exec).map_err(RunError::analysis(what))?;
+    let certified =
+        certified(&design, study, &s.map, &[], exec).map_err(RunError::analysis(what))?;
     let beam_comparison = beam_comparison(&design, study, nev).map_err(RunError::analysis(what))?;
     let slenderness = slenderness(&design);
     Ok(PaperResults {

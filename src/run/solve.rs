@@ -37,13 +37,18 @@ pub fn make_solver(name: &str, tr: &TrSettings) -> Box<dyn Solver> {
 
 /// The study's problem on the context's executor, refused if infeasible ([`check_feasible`]),
 /// and the records its history replays (opened only once the study passed that check).
+/// The history has a column per pose for `extra_poses` more poses than the study's grid (the
+/// exchange method's, [`super::refine`]).
 pub fn feasible_problem(
     study: &Study,
     ctx: &Context,
+    extra_poses: usize,
 ) -> Result<(KedProblem, Vec<(usize, Record)>), RunError> {
     let problem = KedProblem::from_study(study).with_executor(ctx.executor.clone());
     check_feasible(&problem)?;
-    let replayed = ctx.monitor.open(&problem.names(), problem.poses.len())?;
+    let replayed = ctx
+        .monitor
+        .open(&problem.names(), problem.poses.len() + extra_poses)?;
     Ok((problem, replayed))
 }
 
@@ -97,9 +102,12 @@ pub fn run_solver(
 ) -> RunOutput {
     let t = Instant::now();
     let base: usize = prior.iter().filter(|r| r.was_evaluated()).count();
+    // (a record of this run index evaluated on another pose set cannot be this run's)
     let cached: Vec<Record> = replayed
         .iter()
-        .filter(|(k, _)| *k == run)
+        .filter(|(k, r)| {
+            *k == run && (r.objective.is_none() || r.per_pose.len() == problem.poses.len())
+        })
         .map(|(_, r)| refeasible(problem, r.clone()))
         .collect();
     let monitor = Arc::new(Mutex::new(ctx.monitor.start(run, label, budget)));

@@ -54,7 +54,7 @@ fn start_objective(problem: &KedProblem) -> f64 {
 pub fn run(study: &Study, ctx: &Context) -> Result<Finished<SolversResults>, RunError> {
     let o = study.file.optimise.as_ref().expect("validated");
     let spec = study.file.solvers.as_ref().expect("validated");
-    let (base, replayed) = feasible_problem(study, ctx)?;
+    let (base, replayed) = feasible_problem(study, ctx, 0)?;
     let names = base.names();
     let poses = base.poses.len();
     let baseline_hz = start_objective(&base);

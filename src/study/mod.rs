@@ -32,6 +32,13 @@
 //! budget = 600
 //! min_slenderness = 2.0   # optional: span / larger section side >= 2 for every member
 //!                         # whose span or section is free (a linear constraint kept)
+//! compare_slenderness = 2.0  # optional (optimise studies): also optimise with this
+//!                         # min_slenderness and compare the two optima in the report
+//! refine_poses = true     # optional (optimise, objective = "min"): exchange method, the
+//!                         # certified worst pose joins the pose set, the run continues
+//! refine_rounds = 4       # poses added at most
+//! refine_tolerance = 1e-4 # accepted once certified F >= (1 - tolerance) F
+//! refine_budget = 75      # evaluations per added pose at most (default budget / 8)
 //! [optimise.variables]
 //! r1 = { lower = 0.042, upper = 0.078 }       # start = the design value unless given
 //! ```
@@ -62,6 +69,16 @@ pub enum Kind {
     Pareto,
     /// Compare solvers over several seeds at equal budget.
     Solvers,
+}
+
+/// A kind as study files spell it.
+fn kind_name(k: Kind) -> &'static str {
+    match k {
+        Kind::Paper => "paper",
+        Kind::Optimise => "optimise",
+        Kind::Pareto => "pareto",
+        Kind::Solvers => "solvers",
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -271,6 +288,45 @@ pub struct OptimiseSpec {
     /// (`KedProblem::geometric_constraints`); absent: no such constraint.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_slenderness: Option<f64>,
+    /// Also optimise with `min_slenderness` set to this value (from the same start, with the
+    /// same budget) and compare the two optima in the report; absent: no comparison.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compare_slenderness: Option<f64>,
+    /// The exchange method (docs/fidelity.md): after the run, the optimum's certified worst
+    /// pose joins the pose set and the optimisation continues from the optimum, until the
+    /// certified minimum is within `refine_tolerance` of F. Worst-case objective only.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub refine_poses: bool,
+    /// With `refine_poses`: poses added at most (default 4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_rounds: Option<usize>,
+    /// With `refine_poses`: the pose set is accepted once certified F >= (1 - tolerance) F
+    /// (default 1e-4, i.e. 0.01 %).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_tolerance: Option<f64>,
+    /// With `refine_poses`: new model evaluations of each round after the first at most
+    /// (default: an eighth of `budget`, at least 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_budget: Option<usize>,
+}
+
+impl OptimiseSpec {
+    /// Poses the exchange method may add: `refine_rounds` with `refine_poses`, else none.
+    pub fn refine_rounds(&self) -> usize {
+        if self.refine_poses {
+            self.refine_rounds.unwrap_or(4)
+        } else {
+            0
+        }
+    }
+    /// The relative gap at which the exchange method accepts its pose set.
+    pub fn refine_tolerance(&self) -> f64 {
+        self.refine_tolerance.unwrap_or(1e-4)
+    }
+    /// The budget of each exchange round after the first.
+    pub fn refine_budget(&self) -> usize {
+        self.refine_budget.unwrap_or((self.budget / 8).max(20))
+    }
 }
 
 fn min_objective() -> Objective {
@@ -913,6 +969,74 @@ fn validate_optimise(f: &StudyFile, o: &OptimiseSpec, err: &mut dyn FnMut(&str, 
             "`quantile` is only used with objective = \"quantile\"".into(),
         ),
         _ => {}
+    }
+    let optimise_only = f.study.kind == Kind::Optimise;
+    if let Some(c) = o.compare_slenderness {
+        if !optimise_only {
+            err(
+                "optimise.compare_slenderness",
+                format!("compare_slenderness is for optimise studies (this one is kind = \"{}\"): a Pareto or solvers study would run every optimisation twice", kind_name(f.study.kind)),
+            );
+        } else if !(c.is_finite() && c > 0.0 && c <= 100.0) {
+            err(
+                "optimise.compare_slenderness",
+                format!("compare_slenderness = {c} must lie in (0, 100] (span over the larger section side)"),
+            );
+        } else if o.min_slenderness == Some(c) {
+            err(
+                "optimise.compare_slenderness",
+                format!("compare_slenderness = {c} equals min_slenderness: the two runs would be the same"),
+            );
+        }
+    }
+    if o.refine_poses {
+        if !optimise_only {
+            err(
+                "optimise.refine_poses",
+                format!("refine_poses is for optimise studies (this one is kind = \"{}\"); a Pareto front's points carry their certified F without it", kind_name(f.study.kind)),
+            );
+        }
+        if o.objective != Objective::Min {
+            err(
+                "optimise.refine_poses",
+                "refine_poses needs objective = \"min\": the exchange method adds the worst pose, which only the worst case is about".into(),
+            );
+        }
+        if let Some(r) = o.refine_rounds {
+            if r == 0 || r > 20 {
+                err(
+                    "optimise.refine_rounds",
+                    format!("refine_rounds = {r} is out of range (1 to 20 poses added)"),
+                );
+            }
+        }
+        if let Some(t) = o.refine_tolerance {
+            if !(t.is_finite() && (0.0..0.1).contains(&t)) {
+                err(
+                    "optimise.refine_tolerance",
+                    format!("refine_tolerance = {t} must lie in [0, 0.1) (a relative gap)"),
+                );
+            }
+        }
+        if o.refine_budget == Some(0) {
+            err(
+                "optimise.refine_budget",
+                "refine_budget = 0: each added pose needs evaluations".into(),
+            );
+        }
+    } else {
+        for (key, set) in [
+            ("refine_rounds", o.refine_rounds.is_some()),
+            ("refine_tolerance", o.refine_tolerance.is_some()),
+            ("refine_budget", o.refine_budget.is_some()),
+        ] {
+            if set {
+                err(
+                    &format!("optimise.{key}"),
+                    format!("`{key}` has no effect without refine_poses = true"),
+                );
+            }
+        }
     }
     if let Some(s) = o.min_slenderness {
         if !(s.is_finite() && s > 0.0 && s <= 100.0) {

@@ -1,0 +1,277 @@
+//! The exchange method (`[optimise] refine_poses`, docs/fidelity.md): the worst case over a
+//! grid of poses can sit above the worst case over the continuous workspace, and an
+//! optimiser pushes exactly there. So, in rounds:
+//!
+//! 1. optimise on the round's pose set (round 0: the study's grid);
+//! 2. certify the round's optimum over the continuous workspace ([`super::certify`]);
+//! 3. if its certified minimum lies within `refine_tolerance` of its F, accept; otherwise add
+//!    the certified worst pose to the pose set and optimise again from the optimum.
+//!
+//! Each later round is warm-started: it begins at the last optimum with a tenth of the trust
+//! region's first radius ([`WARM_RADIUS`]), and the earlier records within twice that radius
+//! of the optimum are solved at the new pose (one pose solve each, not a model
+//! evaluation) and preloaded, so the new round's first models reuse them. The method is a
+//! semi-infinite programming exchange (Hettich & Kortanek 1993, Sect. 7): the pose set
+//! grows by the most violated pose until the continuous constraint holds to the tolerance.
+//!
+//! Every round is a run of its own in `history.csv` (run index = round) with its own pose
+//! count; a resumed run replays round by round, and each round's added pose is recomputed
+//! from the replayed records, bit for bit the same.
+
+use rayon::prelude::*;
+
+use super::certify::{certify_worst, pose_at};
+use super::solve::{convergence, run_solver};
+use super::{Context, RunError};
+use crate::analysis::{AnalysisError, FastModel};
+use crate::ked::KedProblem;
+use crate::optim::solver::Scaling;
+use crate::optim::{Problem, Record, Solver, Status};
+use crate::results::{RefineRound, Refinement};
+use crate::study::Study;
+
+/// What an optimisation, refined or not, produced.
+pub struct Refined {
+    /// The problem on the last round's pose set.
+    pub problem: KedProblem,
+    pub best: Option<Record>,
+    /// How the first round (the optimisation proper) ended; the later rounds' statuses are in
+    /// `refinement` (an interrupt anywhere makes the run's status Interrupted).
+    pub status: Status,
+    pub message: String,
+    /// New model evaluations of all rounds.
+    pub evaluations: usize,
+    pub iterations: usize,
+    pub qp_failures: usize,
+    pub wall_s: f64,
+    /// Best feasible F against evaluations, each round's curve after the last; F drops where
+    /// a round adds a pose (the objective then has one pose more).
+    pub convergence: Vec<(usize, f64)>,
+    pub refinement: Option<Refinement>,
+}
+
+/// The first trust-region radius of the rounds after the first, as a fraction of
+/// `rho_begin` (never below `rho_end`): a round starts at the last optimum, which one added
+/// pose moves only a little.
+pub const WARM_RADIUS: f64 = 0.1;
+
+/// Optimise `problem` (the study's grid) with `budget` evaluations, refined by the exchange
+/// method if the study asks for it; `warm` runs the rounds after the first. Rounds are runs
+/// `first_run`, `first_run + 1`, ...
+#[allow(clippy::too_many_arguments)]
+pub fn optimise_refined(
+    study: &Study,
+    ctx: &Context,
+    problem: &KedProblem,
+    solver: &dyn Solver,
+    warm: &dyn Solver,
+    budget: usize,
+    replayed: &[(usize, Record)],
+    first_run: usize,
+    label: &str,
+) -> Result<Refined, RunError> {
+    let o = study.file.optimise.as_ref().expect("validated");
+    let rounds_max = o.refine_rounds();
+    let tolerance = o.refine_tolerance();
+    let n_grid = study.samples.len();
+    let mut problem = problem.clone();
+    let mut prior: Vec<Record> = Vec::new();
+    let mut reused = 0;
+    let mut rounds: Vec<RefineRound> = Vec::new();
+    let mut conv: Vec<(usize, f64)> = Vec::new();
+    let (mut evaluations, mut iterations, mut qp_failures, mut wall_s) = (0, 0, 0, 0.0);
+    let mut pose_solves = 0;
+    let mut extra_evaluations = 0;
+    loop {
+        let k = rounds.len();
+        let round_budget = if k == 0 { budget } else { o.refine_budget() };
+        let round_label = if rounds_max == 0 {
+            label.to_string()
+        } else {
+            format!("{label}, round {} ({} poses)", k + 1, problem.poses.len())
+        };
+        let out = run_solver(
+            ctx,
+            &problem,
+            if k == 0 { solver } else { warm },
+            study.file.study.seed,
+            round_budget,
+            std::mem::take(&mut prior),
+            replayed,
+            first_run + k,
+            &round_label,
+        );
+        let own = &out.history[out.own_from..];
+        let new = own.iter().filter(|r| r.was_evaluated()).count();
+        conv.extend(
+            convergence(own)
+                .into_iter()
+                .map(|(e, f)| (e + evaluations, f)),
+        );
+        evaluations += new;
+        if k > 0 {
+            extra_evaluations += new;
+        }
+        iterations += out.outcome.iterations;
+        qp_failures += out.outcome.qp_failures;
+        wall_s += out.reported_wall_s();
+        let status = out.outcome.status;
+        let first_status = match rounds.first() {
+            Some(r) if status != Status::Interrupted => r.status,
+            _ => status,
+        };
+        let best = out.outcome.best.clone();
+        let done = |problem: KedProblem, refinement| Refined {
+            problem,
+            best: best.clone(),
+            status: first_status,
+            message: out.outcome.message.clone(),
+            evaluations,
+            iterations,
+            qp_failures,
+            wall_s,
+            convergence: conv.clone(),
+            refinement,
+        };
+        let Some(b) = best
+            .clone()
+            .filter(|_| rounds_max > 0 && !ctx.interrupted())
+        else {
+            let refinement = (rounds_max > 0).then(|| Refinement {
+                tolerance,
+                rounds_max,
+                budget_per_round: o.refine_budget(),
+                accepted: false,
+                added_poses: added(&problem, n_grid),
+                rounds: rounds.clone(),
+                extra_evaluations,
+                pose_solves,
+            });
+            return Ok(done(problem, refinement));
+        };
+        let f = b.objective.expect("a feasible record has its objective");
+        let design = problem.design(&b.x);
+        let (cert, worst) = certify_worst(
+            &design,
+            problem.model,
+            &study.workspace,
+            &study.samples,
+            &b.per_pose[..n_grid],
+            &problem.poses[n_grid..],
+            &problem.executor,
+        )
+        .map_err(RunError::analysis("a round's optimum cannot be certified"))?;
+        pose_solves += cert.evaluations;
+        let accepted = cert.certified_hz >= (1.0 - tolerance) * f;
+        let add = !accepted && k < rounds_max;
+        ctx.monitor.note(&format!(
+            "round {}: F = {f:.3} Hz on {} poses, certified {:.3} Hz ({:.3} % below){}",
+            k + 1,
+            problem.poses.len(),
+            cert.certified_hz,
+            100.0 * (f - cert.certified_hz) / f,
+            if accepted {
+                ": accepted".to_string()
+            } else if add {
+                format!(
+                    ": its worst pose (theta1 {:.3}, theta2 {:.3} deg) joins the set",
+                    worst.theta1.to_degrees(),
+                    worst.theta2.to_degrees()
+                )
+            } else {
+                format!(": {rounds_max} poses added, the most allowed")
+            }
+        ));
+        rounds.push(RefineRound {
+            round: k,
+            poses: problem.poses.len(),
+            evaluations: new,
+            reused,
+            status,
+            objective_hz: f,
+            mass_kg: b.mass,
+            certified: cert,
+            added: add,
+        });
+        if !add {
+            let refinement = Some(Refinement {
+                tolerance,
+                rounds_max,
+                budget_per_round: o.refine_budget(),
+                accepted,
+                added_poses: added(&problem, n_grid),
+                rounds: rounds.clone(),
+                extra_evaluations,
+                pose_solves,
+            });
+            return Ok(done(problem, refinement));
+        }
+        // The next round: one pose more, from this optimum, with the records near it.
+        let rho = (WARM_RADIUS * o.trust_region.rho_begin).max(o.trust_region.rho_end);
+        let near = near_records(&problem, &out.history, &b.x, 2.0 * rho);
+        problem.poses.push(worst);
+        problem.start = b.x.clone();
+        prior = extend_records(&problem, near).map_err(RunError::analysis(
+            "a record cannot be solved at the added pose",
+        ))?;
+        reused = prior.len();
+        pose_solves += reused;
+    }
+}
+
+/// The poses beyond the grid's.
+fn added(problem: &KedProblem, n_grid: usize) -> Vec<crate::results::PoseAt> {
+    problem.poses[n_grid..]
+        .iter()
+        .map(|&p| pose_at(p))
+        .collect()
+}
+
+/// Evaluated records (with their objective) within `radius` of `x` in the unit-scaled
+/// variables, in history order.
+fn near_records(problem: &KedProblem, history: &[Record], x: &[f64], radius: f64) -> Vec<Record> {
+    let sc = Scaling::new(&problem.lower(), &problem.upper());
+    let u0 = sc.to_unit(x);
+    history
+        .iter()
+        .filter(|r| r.was_evaluated() && r.error.is_none() && r.objective.is_some())
+        .filter(|r| {
+            let u = sc.to_unit(&r.x);
+            u.iter()
+                .zip(&u0)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt()
+                <= radius
+        })
+        .cloned()
+        .collect()
+}
+
+/// `records` (evaluated on all of `problem`'s poses but the last) completed with f1 and f2 at
+/// the last pose, their objective recomputed and re-judged. Designs in parallel, each on its
+/// own; the order is kept, so the result is the same on any number of threads.
+fn extend_records(
+    problem: &KedProblem,
+    records: Vec<Record>,
+) -> Result<Vec<Record>, AnalysisError> {
+    let pose = *problem.poses.last().expect("a pose was added");
+    let agg = problem.aggregate();
+    let solved: Vec<Result<Record, AnalysisError>> = problem.executor.install(|| {
+        records
+            .into_par_iter()
+            .map(|mut r| {
+                let fast = FastModel::for_modes(&problem.design(&r.x), problem.model, 2)?;
+                let f = fast.session().frequencies(pose, 2, false)?;
+                r.per_pose.push(f[0]);
+                if !r.second.is_empty() {
+                    r.second.push(f[1]);
+                }
+                r.objective = agg.apply(&r.per_pose);
+                Ok(r)
+            })
+            .collect()
+    });
+    let ev = crate::optim::Evaluator::new(problem);
+    solved.into_iter().map(|r| r.map(|r| ev.judge(r))).collect()
+}
