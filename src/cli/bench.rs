@@ -15,6 +15,9 @@ use crate::kinematics::{Pose, Workspace};
 use crate::mechanism::ModelSpec;
 use crate::study::Study;
 
+/// The optimise run a certification's cost is set against: the default budget.
+const CERT_RUN_EVALUATIONS: usize = 600;
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -228,6 +231,38 @@ pub fn bench(
         "per design: {t1:.3} ms (1 thread), {t2:.3} ms (2 threads); nev 1: {t1n1:.3} / {t2n1:.3}"
     );
 
+    // Certification (issue 13): the certified workspace minimum of the study's design against
+    // the design evaluations an optimiser makes (nev 1, this executor). An optimise run
+    // certifies two designs, the study's and the optimum.
+    const REPS_CERT: usize = 7;
+    let grid_f1: Vec<f64> = workspace_frequencies_on(exec, study.design(), &poses, spec, 1)
+        .map_err(rt)?
+        .iter()
+        .map(|f| f[0])
+        .collect();
+    let mut cert_ms = Vec::with_capacity(REPS_CERT);
+    let mut cert_solves = 0;
+    for _ in 0..REPS_CERT {
+        let t = Instant::now();
+        let c = crate::run::certify::certify_minimum(
+            study.design(),
+            spec,
+            &study.workspace,
+            &study.samples,
+            &grid_f1,
+            exec,
+        )
+        .map_err(rt)?;
+        cert_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        cert_solves = c.evaluations;
+    }
+    let cert_ms = median(&mut cert_ms);
+    let cert_designs = cert_ms / t2n1;
+    let cert_share = 2.0 * cert_designs / CERT_RUN_EVALUATIONS as f64;
+    eprintln!(
+        "certified minimum: {cert_ms:.1} ms ({cert_solves} pose solves), {cert_designs:.1} designs' worth"
+    );
+
     // Mesh scaling.
     let mut mesh_rows = Vec::new();
     for m in [1usize, 2, 4, 8] {
@@ -311,6 +346,11 @@ pub fn bench(
             format!("t ~ poses^{grid_exponent:.2}"),
         ),
         (
+            "certification <= 10 % of an optimise run (2 certified minima against 600 evaluations)",
+            cert_share <= 0.10,
+            format!("{:.1} %", 100.0 * cert_share),
+        ),
+        (
             "close to linear in coordinates (exponent <= 1.3)",
             mesh_exponent <= 1.3,
             format!("t ~ n^{mesh_exponent:.2}"),
@@ -333,6 +373,7 @@ pub fn bench(
         "two_thread_runs_without_speedup": stalled,
         "two_thread_runs_without_speedup_nev1": stalled1,
         "max_rel_eigenvalue_diff": max_rel,
+        "certify": {"ms": cert_ms, "pose_solves": cert_solves, "designs_worth": cert_designs, "share_of_run": cert_share, "run_evaluations": CERT_RUN_EVALUATIONS},
         "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3})).collect::<Vec<_>>(),
         "mesh_exponent": mesh_exponent,
         "grid_scaling": grid_rows.iter().map(|r| json!({"grid": r.0, "poses": r.1, "ms_per_design_threads_1": r.2, "ms_per_design_threads_2": r.3, "two_thread_runs_without_speedup": r.4})).collect::<Vec<_>>(),
@@ -475,6 +516,17 @@ fn markdown(
     s += &format!(
         "| max relative eigenvalue difference fast vs dense over the workspace | {:.1e} | |\n\n",
         f(&j["max_rel_eigenvalue_diff"])
+    );
+    let c = &j["certify"];
+    s += &format!(
+        "Certified workspace minimum of the study's design (issue 13; `src/run/certify.rs`): \
+         {:.1} ms median of 7, {} pose solves, i.e. {:.1} design evaluations' worth (nev 1, 2 threads). \
+         An optimise run certifies two designs (the study's and the optimum): {:.1} % of a {}-evaluation run.\n\n",
+        f(&c["ms"]),
+        c["pose_solves"],
+        f(&c["designs_worth"]),
+        100.0 * f(&c["share_of_run"]),
+        c["run_evaluations"]
     );
     let ph = &j["us_per_pose_phases"];
     s += &format!(

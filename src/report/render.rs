@@ -391,14 +391,9 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         title: format!("Convergence: best feasible F ({})", solver_label(&r.solver)),
         x_label: "model evaluations".into(),
         y_label: format!("best feasible F = {} [Hz]", objective_label(&r.objective)),
-        series: vec![
-            Series {
-                name: solver_label(&r.solver),
-                points: r.convergence.iter().map(|&(e, f)| (e as f64, f)).collect(),
-                kind: SeriesKind::Step,
-                colour: Some(0),
-            },
-            Series {
+        series: convergence_series(r)
+            .into_iter()
+            .chain([Series {
                 name: base.clone(),
                 points: vec![
                     (1.0, r.baseline.objective_hz),
@@ -410,8 +405,8 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
                 } else {
                     3
                 }),
-            },
-        ],
+            }])
+            .collect(),
         log_x: false,
         log_y: false,
     };
@@ -479,6 +474,44 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
     out.insert(0, ("report.md".into(), md.into_bytes()));
     out.insert(1, ("results.json".into(), json_bytes(r)?));
     Ok(out)
+}
+
+/// The convergence trace, one series per pose-refinement round (F drops where a round adds
+/// a pose, and the legend says why).
+fn convergence_series(r: &OptimiseResults) -> Vec<super::plots::Series> {
+    use super::plots::{Series, SeriesKind};
+    let points = |lo: usize, hi: usize| -> Vec<(f64, f64)> {
+        r.convergence
+            .iter()
+            .filter(|p| p.0 > lo && p.0 <= hi)
+            .map(|&(e, f)| (e as f64, f))
+            .collect()
+    };
+    let Some(rf) = r.refinement.as_ref().filter(|rf| rf.rounds.len() > 1) else {
+        return vec![Series {
+            name: solver_label(&r.solver),
+            points: points(0, usize::MAX),
+            kind: SeriesKind::Step,
+            colour: Some(0),
+        }];
+    };
+    let mut lo = 0;
+    let mut out = Vec::new();
+    for (k, round) in rf.rounds.iter().enumerate() {
+        let hi = lo + round.evaluations;
+        out.push(Series {
+            name: if k == 0 {
+                format!("{}, {} grid poses", solver_label(&r.solver), round.poses)
+            } else {
+                format!("round {}: {} poses", k + 1, round.poses)
+            },
+            points: points(lo, hi),
+            kind: SeriesKind::Step,
+            colour: Some(k % 6),
+        });
+        lo = hi;
+    }
+    out
 }
 
 /// "Study design" for "study design (infeasible)".
@@ -974,6 +1007,13 @@ pub fn solvers(r: &SolversResults) -> Result<Vec<Output>, RenderError> {
         ],
         &rows,
     ));
+    if let Some(b) = &r.best_design {
+        md.push_str(&format!(
+            "\n## Member slenderness of the best design\n\nThe best design of kedopt's runs (`{}` seed {}, F = {:.3} Hz on the grid):\n\n",
+            b.solver, b.seed, b.objective_hz
+        ));
+        md.push_str(&super::fidelity::slenderness_md(&b.slenderness));
+    }
     out.insert(0, ("report.md".into(), md.into_bytes()));
     out.insert(1, ("results.json".into(), json_bytes(r)?));
     Ok(out)

@@ -17,7 +17,7 @@ pub use fidelity::{
 pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};
-pub use solvers::{PeerRun, Peers, SolverRun, SolverSummary, SolversResults};
+pub use solvers::{BestDesign, PeerRun, Peers, SolverRun, SolverSummary, SolversResults};
 
 use std::collections::BTreeMap;
 

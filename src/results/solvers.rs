@@ -73,6 +73,20 @@ pub struct SolversResults {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub peers: Option<Peers>,
     pub summary: Vec<SolverSummary>,
+    /// The best design kedopt's own runs found, and its members' slenderness (absent in
+    /// files written before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_design: Option<BestDesign>,
+}
+
+/// The best design of a solvers study's own runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BestDesign {
+    pub solver: String,
+    pub seed: u64,
+    pub objective_hz: f64,
+    pub design: std::collections::BTreeMap<String, f64>,
+    pub slenderness: Vec<super::SlendernessRow>,
 }
 
 /// Peer solvers run through `kedopt eval` as a black box (mass a black-box constraint).

@@ -17,7 +17,9 @@
 //! worst grid poses and the boundary could still be missed (tests/certify.rs checks it against
 //! a 65 x 65 grid).
 
-use crate::analysis::{init_threads, workspace_frequencies_on, AnalysisError, FastModel};
+use crate::analysis::{
+    init_threads, model_frequencies_on, workspace_frequencies_on, AnalysisError, FastModel,
+};
 use crate::exec::Executor;
 use crate::kinematics::workspace::Sample;
 use crate::kinematics::{Pose, Workspace};
@@ -30,8 +32,9 @@ pub const BOUNDARY_SAMPLES: usize = 360;
 pub const GRID_STARTS: usize = 4;
 /// Boundary searches from the worst boundary samples.
 pub const BOUNDARY_STARTS: usize = 2;
-/// Halvings of the compass step (from half the grid spacing: about 1e-5 of it at the end).
-pub const SHRINKS: u32 = 16;
+/// Halvings of the compass step (from half the grid spacing to 1/8192 of it: 1.5e-5 in w on
+/// the paper's grid, where f1 is flat to 1e-9 relative about a smooth minimum).
+pub const SHRINKS: u32 = 12;
 /// Moves at one step length at most (a bound on the cost; never reached in practice).
 const MOVES: usize = 50;
 
@@ -162,23 +165,37 @@ pub(crate) fn pose_at(p: Pose) -> PoseAt {
     }
 }
 
-/// The search's solves of f1, with the least found so far.
+/// The search's solves of f1, with the least found so far. Each compass poll's points are
+/// solved together, in parallel by the executor, each pose on its own (no warm start), so the
+/// result does not depend on the thread count.
 struct Search<'m> {
     space: Space,
-    session: crate::analysis::PoseSession<'m>,
+    model: &'m FastModel,
+    exec: &'m Executor,
     evaluations: usize,
     best: (f64, [f64; 2]),
 }
 
 impl Search<'_> {
-    fn f1(&mut self, u: [f64; 2]) -> Result<f64, AnalysisError> {
-        let u = self.space.project(u);
-        let f = self.session.frequencies(self.space.pose(u), 1, false)?[0];
-        self.evaluations += 1;
-        if f < self.best.0 {
-            self.best = (f, u);
+    /// f1 at every point of `us` (projected onto the workspace), in order.
+    fn f1s(&mut self, us: &[[f64; 2]]) -> Result<Vec<f64>, AnalysisError> {
+        let us: Vec<[f64; 2]> = us.iter().map(|&u| self.space.project(u)).collect();
+        let poses: Vec<Pose> = us.iter().map(|&u| self.space.pose(u)).collect();
+        let f: Vec<f64> = model_frequencies_on(self.exec, self.model, &poses, 1, 1)?
+            .iter()
+            .map(|v| v[0])
+            .collect();
+        self.evaluations += f.len();
+        for (&fv, &u) in f.iter().zip(&us) {
+            if fv < self.best.0 {
+                self.best = (fv, u);
+            }
         }
         Ok(f)
+    }
+
+    fn f1(&mut self, u: [f64; 2]) -> Result<f64, AnalysisError> {
+        Ok(self.f1s(&[u])?[0])
     }
 
     /// Compass search inside the workspace from `u` (f1 there `f`).
@@ -196,13 +213,14 @@ impl Search<'_> {
         ];
         for _ in 0..=SHRINKS {
             for _ in 0..MOVES {
+                let polls: Vec<[f64; 2]> = DIRS
+                    .iter()
+                    .map(|d| self.space.project([u[0] + h[0] * d[0], u[1] + h[1] * d[1]]))
+                    .filter(|&v| v != u)
+                    .collect();
+                let fs = self.f1s(&polls)?;
                 let mut next: Option<(f64, [f64; 2])> = None;
-                for d in DIRS {
-                    let v = self.space.project([u[0] + h[0] * d[0], u[1] + h[1] * d[1]]);
-                    if v == u {
-                        continue;
-                    }
-                    let fv = self.f1(v)?;
+                for (&fv, &v) in fs.iter().zip(&polls) {
                     if fv < f && next.is_none_or(|(fb, _)| fv < fb) {
                         next = Some((fv, v));
                     }
@@ -222,8 +240,8 @@ impl Search<'_> {
         let mut dt = 1.0 / BOUNDARY_SAMPLES as f64;
         for _ in 0..=SHRINKS {
             for _ in 0..MOVES {
-                let a = self.f1(self.space.boundary(t + dt))?;
-                let b = self.f1(self.space.boundary(t - dt))?;
+                let ab = self.f1s(&[self.space.boundary(t + dt), self.space.boundary(t - dt)])?;
+                let (a, b) = (ab[0], ab[1]);
                 if a < f && a <= b {
                     (f, t) = (a, t + dt);
                 } else if b < f {
@@ -285,7 +303,8 @@ pub fn certify_worst(
     let fast = FastModel::for_modes(design, model, 1)?;
     let mut search = Search {
         space,
-        session: fast.session(),
+        model: &fast,
+        exec,
         evaluations: BOUNDARY_SAMPLES,
         best: (grid_hz, space.coords(&samples[g0])),
     };
@@ -343,4 +362,45 @@ pub fn model_label(model: ModelSpec) -> String {
         }
     };
     format!("{beams}, mesh {}", model.mesh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::Study;
+
+    /// Self-consistency: the compass polls solved in parallel give the certified minimum bit
+    /// for bit as on one thread (each pose is solved on its own, without warm start).
+    #[test]
+    fn parallel_certification_equals_sequential_bit_for_bit() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/ci.toml");
+        let study = Study::load(&path).unwrap();
+        let poses: Vec<Pose> = study.samples.iter().map(|s| s.pose).collect();
+        let f1: Vec<f64> = workspace_frequencies_on(
+            &Executor::sequential(),
+            study.design(),
+            &poses,
+            study.model(),
+            1,
+        )
+        .unwrap()
+        .iter()
+        .map(|f| f[0])
+        .collect();
+        let run = |exec: &Executor| {
+            certify_minimum(
+                study.design(),
+                study.model(),
+                &study.workspace,
+                &study.samples,
+                &f1,
+                exec,
+            )
+            .unwrap()
+        };
+        let a = run(&Executor::sequential());
+        let b = run(&Executor::plain());
+        assert_eq!(a, b);
+        assert!(a.certified_hz <= a.grid_hz);
+    }
 }

@@ -60,6 +60,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<SolversResults>, Run
     let baseline_hz = start_objective(&base);
     let mut runs = Vec::new();
     let mut k = 0;
+    let mut best_of_all: Option<(String, u64, crate::optim::Record)> = None;
     for name in &spec.solvers {
         let solver = make_solver(name, &o.trust_region);
         for &seed in &spec.seeds {
@@ -80,6 +81,14 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<SolversResults>, Run
                 &format!("{name} seed {seed}"),
             );
             let best = out.outcome.best.clone();
+            if let Some(b) = &best {
+                if best_of_all
+                    .as_ref()
+                    .is_none_or(|(_, _, a)| b.better_than(a))
+                {
+                    best_of_all = Some((name.clone(), seed, b.clone()));
+                }
+            }
             ctx.monitor.note(&format!(
                 "{name} seed {seed}: F = {:.3} Hz after {} evaluations ({})",
                 best.as_ref().and_then(|b| b.objective).unwrap_or(f64::NAN),
@@ -116,6 +125,16 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<SolversResults>, Run
         summary,
         runs,
         peers: None,
+        best_design: best_of_all.map(|(solver, seed, r)| {
+            let d = base.design(&r.x);
+            crate::results::BestDesign {
+                solver,
+                seed,
+                objective_hz: r.objective.unwrap_or(f64::NAN),
+                design: super::design::design_map(&d),
+                slenderness: super::design::slenderness(&d),
+            }
+        }),
     };
     Ok(Finished {
         results,
@@ -322,6 +341,35 @@ budget = 30
         }
     }
 
+    /// Issue 13 item 3: the solvers report lists the slenderness of the best design its runs
+    /// found, the run named; each group's span over larger side recomputed here from the
+    /// design (r1 and link.h free, the rest at Table 1: the links span l_ab = 0.1675 m).
+    #[test]
+    fn the_best_design_and_its_slenderness_are_kept() {
+        let study = Study::from_source("s.toml", STUDY).unwrap();
+        let r = super::run(&study, &Context::quiet(crate::exec::Executor::plain()))
+            .unwrap()
+            .results;
+        let b = r.best_design.as_ref().expect("a feasible run");
+        let top = r
+            .runs
+            .iter()
+            .map(|x| x.final_hz)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(b.objective_hz, top);
+        assert!(r.runs.iter().any(|x| x.seed == b.seed && x.final_hz == top));
+        assert_eq!(b.slenderness.len(), 7);
+        let link = b.slenderness.iter().find(|s| s.group == "link").unwrap();
+        let side = b.design["link.h"].max(b.design["link.w"]);
+        assert!((link.slenderness - 0.1675 / side).abs() < 1e-12, "{link:?}");
+        let md =
+            String::from_utf8(crate::report::render::solvers(&r).unwrap()[0].1.clone()).unwrap();
+        assert!(
+            md.contains("## Member slenderness of the best design"),
+            "{md}"
+        );
+    }
+
     fn run(solver: &str, f: f64, conv: Vec<(usize, f64)>) -> SolverRun {
         SolverRun {
             solver: solver.into(),
@@ -351,6 +399,7 @@ budget = 30
             baseline_hz: 100.0,
             runs: vec![run("trust-region", 190.0, vec![(1, 100.0), (50, 190.0)])],
             peers: None,
+            best_design: None,
             summary: vec![],
         };
         r.summary = summarise(&views(&r.runs, None), r.best_hz);
