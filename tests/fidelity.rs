@@ -207,6 +207,46 @@ fn timoshenko_home_frequencies_match_frame_check() {
     }
 }
 
+/// The held-out check of issue 13: the refined optimum of `studies/optimise.toml` (design
+/// copied from reports/optimise/results.json when this test was written; no kedopt output is
+/// the reference) against tools/frame_check/frame_check.py `--theory timoshenko --mesh 1`
+/// with the same 17 values, printed to 4 decimals. The issue asks for 0.5 %; they agree to
+/// the printed rounding.
+#[test]
+fn timoshenko_optimum_matches_frame_check() {
+    const DESIGN: &[(&str, f64)] = &[
+        ("a_arm.h", 0.05655295132638895),
+        ("a_arm.w", 0.027999999992019922),
+        ("a_base.h", 0.04201261669327877),
+        ("a_base.w", 0.04489244820458099),
+        ("a_cross.h", 0.041339784545034064),
+        ("a_cross.w", 0.05707862904180623),
+        ("a_post.h", 0.06739841822623253),
+        ("a_post.w", 0.04526073715934515),
+        ("b_long.h", 0.03576899940420841),
+        ("b_long.w", 0.02510012783533788),
+        ("b_short.h", 0.0426916212910471),
+        ("b_short.w", 0.010990817247471661),
+        ("l_ab", 0.11725),
+        ("link.h", 0.05199999999090897),
+        ("link.w", 0.010990284178655106),
+        ("r1", 0.050821817589935474),
+        ("r2", 0.043750000010114885),
+    ];
+    let frame_check = [197.8964, 210.5848, 235.4260, 255.6359, 356.2503, 377.8991];
+    let mut d = paper_study().design().clone();
+    for (k, v) in DESIGN {
+        d.set(k, *v).unwrap();
+    }
+    let f = kedopt::analysis::pose_frequencies_dense(&d, Pose::HOME, ModelSpec::timoshenko(1), 6)
+        .unwrap();
+    for (k, (a, b)) in f.iter().zip(frame_check).enumerate() {
+        let rel = (a - b).abs() / b;
+        assert!(rel < 5e-3, "mode {}: {a} vs {b}", k + 1);
+        assert!(rel < 1e-6, "mode {}: {a} vs {b}", k + 1);
+    }
+}
+
 const SLENDER_STUDY: &str = r#"
 [study]
 name = "slender"

@@ -173,18 +173,9 @@ fn variant(
     let p = &out.problem;
     let n_grid = study.samples.len();
     let d = p.design(&best.x);
-    let (certified, _) = super::certify::certify_worst(
-        &d,
-        p.model,
-        &study.workspace,
-        &study.samples,
-        &best.per_pose[..n_grid],
-        &p.poses[n_grid..],
-        &p.executor,
-    )
-    .map_err(RunError::analysis(
-        "the comparison optimum cannot be certified",
-    ))?;
+    let (certified, _) = super::refine::certify_record(study, p, &best).map_err(
+        RunError::analysis("the comparison optimum cannot be certified"),
+    )?;
     ctx.monitor.note(&format!(
         "with min_slenderness = {s}: F = {:.3} Hz (certified {:.3}) at {:.3} kg after {} evaluations ({})",
         best.objective.unwrap_or(f64::NAN),

@@ -25,9 +25,10 @@ use super::solve::{convergence, run_solver};
 use super::{Context, RunError};
 use crate::analysis::{AnalysisError, FastModel};
 use crate::ked::KedProblem;
+use crate::kinematics::Pose;
 use crate::optim::solver::Scaling;
 use crate::optim::{Problem, Record, Solver, Status};
-use crate::results::{RefineRound, Refinement};
+use crate::results::{CertifiedMinimum, RefineRound, Refinement};
 use crate::study::Study;
 
 /// What an optimisation, refined or not, produced.
@@ -150,17 +151,8 @@ pub fn optimise_refined(
             return Ok(done(problem, refinement));
         };
         let f = b.objective.expect("a feasible record has its objective");
-        let design = problem.design(&b.x);
-        let (cert, worst) = certify_worst(
-            &design,
-            problem.model,
-            &study.workspace,
-            &study.samples,
-            &b.per_pose[..n_grid],
-            &problem.poses[n_grid..],
-            &problem.executor,
-        )
-        .map_err(RunError::analysis("a round's optimum cannot be certified"))?;
+        let (cert, worst) = certify_record(study, &problem, &b)
+            .map_err(RunError::analysis("a round's optimum cannot be certified"))?;
         pose_solves += cert.evaluations;
         let accepted = cert.certified_hz >= (1.0 - tolerance) * f;
         let add = !accepted && k < rounds_max;
@@ -217,6 +209,25 @@ pub fn optimise_refined(
         reused = prior.len();
         pose_solves += reused;
     }
+}
+
+/// The certified minimum of an evaluated record of `problem` (the study's grid and any added
+/// poses, whose f1 it holds in that order), with the pose where it lies.
+pub fn certify_record(
+    study: &Study,
+    problem: &KedProblem,
+    r: &Record,
+) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
+    let n_grid = study.samples.len();
+    certify_worst(
+        &problem.design(&r.x),
+        problem.model,
+        &study.workspace,
+        &study.samples,
+        &r.per_pose[..n_grid],
+        &problem.poses[n_grid..],
+        &problem.executor,
+    )
 }
 
 /// The poses beyond the grid's.
