@@ -464,6 +464,15 @@ fn refine_poses_makes_the_optimum_hold_off_the_grid() {
     );
     let c = r.optimum.certified.as_ref().unwrap();
     assert!(c.certified_hz >= (1.0 - rf.tolerance) * r.objective_hz);
+
+    // Self-consistency: on one thread the rounds, the poses added and the optimum are the
+    // same, bit for bit.
+    let s = kedopt::run::optimise::run(&study, &Context::quiet(Executor::sequential()))
+        .unwrap()
+        .results;
+    assert_eq!(s.refinement, r.refinement);
+    assert_eq!(s.design, r.design);
+    assert_eq!(s.objective_hz.to_bits(), r.objective_hz.to_bits());
 }
 
 /// `compare_slenderness` runs the same problem again with that rule: the variant's members

@@ -150,10 +150,14 @@ pub fn baseline_note_md(name: &str, violations: &[String]) -> String {
     )
 }
 
-/// The line `kedopt run` ends with: F, mass, the baseline beside it, the status.
+/// The line `kedopt run` ends with: F, mass, the baseline beside it, the status, and the
+/// least f1 over the continuous workspace (the number that holds).
 pub fn headline_optimise(r: &OptimiseResults) -> String {
+    let certified = r.optimum.certified.as_ref().map_or(String::new(), |c| {
+        format!("; {:.3} Hz over the continuous workspace", c.certified_hz)
+    });
     format!(
-        "F = {:.3} Hz at {:.3} kg ({}: {:.3} Hz at {:.3} kg, {:+.1} %); {} after {} evaluations",
+        "F = {:.3} Hz at {:.3} kg ({}: {:.3} Hz at {:.3} kg, {:+.1} %); {} after {} evaluations{certified}",
         r.objective_hz,
         r.mass_kg,
         baseline_label("study design", &r.baseline_violations),
