@@ -151,6 +151,15 @@ pub fn eval(study: &Study, describe_only: bool, exec: &Executor) -> Result<(), C
         )));
     }
     let problem = KedProblem::from_study(study).with_executor(exec.clone());
+    let o = study.file.optimise.as_ref().expect("checked above");
+    if o.refine_poses || o.compare_slenderness.is_some() {
+        // a log line (stderr): stdout carries only the protocol
+        eprintln!(
+            "note: {}: `kedopt eval` evaluates the study's {} grid poses as written; refine_poses and compare_slenderness apply to `kedopt run` only",
+            study.path.display(),
+            problem.poses.len()
+        );
+    }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let io = |e: std::io::Error| CliError::Runtime(format!("cannot write to stdout: {e}"));
