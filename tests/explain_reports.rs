@@ -312,3 +312,38 @@ fn item11_maps_show_tilt_in_degrees() {
     );
     assert!((render::tilt_deg(0.0, 0.5) - 30.0).abs() < 1e-9);
 }
+
+/// Issue 13: the optimum's f1 map shows where the frequency that holds lies. Rendered from the
+/// committed reports/optimise/results.json (refined: two poses added, the last at the
+/// workspace minimum): the added poses are marked `+1`, `+2`, the workspace minimum shares
+/// the second's marker, and the report says what the markers are. Without refinement, the
+/// workspace minimum gets a marker of its own.
+#[test]
+fn f1_maps_mark_the_workspace_minimum_and_the_added_poses() {
+    let r: OptimiseResults = read("optimise");
+    let rf = r
+        .refinement
+        .as_ref()
+        .expect("the optimise study refines its poses");
+    assert_eq!(rf.added_poses.len(), 2);
+    let out = render::optimise(&r).unwrap();
+    let svg = file(&out, "optimum_map_f1.svg");
+    let cert = r.optimum.certified.as_ref().unwrap();
+    let minimum = format!("workspace minimum: {:.2} Hz", cert.certified_hz);
+    let labels: Vec<&str> = svg
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| t.split('>').nth(1))
+        .map(|t| t.split('<').next().unwrap_or("").trim())
+        .collect();
+    assert!(labels.contains(&"+1"), "no +1 label: {labels:?}");
+    assert!(
+        svg.contains(&format!("+2, {minimum}")),
+        "no shared +2 label"
+    );
+    assert!(file(&out, "report.md").contains("are the poses that pose refinement added"));
+    let base = file(&out, "baseline_map_f1.svg");
+    let bc = r.baseline.certified.as_ref().unwrap();
+    assert!(base.contains(&format!("workspace minimum: {:.2} Hz", bc.certified_hz)));
+    assert!(!base.contains("\n+1\n"));
+}

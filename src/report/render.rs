@@ -33,6 +33,45 @@ pub fn push_figure(out: &mut Vec<Output>, name: &str, fig: Figure) {
     out.push((format!("{name}.svg"), fig.svg.into_bytes()));
 }
 
+/// Markers of an f1 map beyond the grid's worst pose: the least f1 over the continuous
+/// workspace (where it lies off the grid) and the poses pose refinement added (`+1`, `+2`...).
+pub fn off_grid_markers(
+    map: &MapData,
+    certified: Option<&crate::results::CertifiedMinimum>,
+    added: &[crate::results::PoseAt],
+) -> Vec<Marker> {
+    let at = |p: &crate::results::PoseAt| {
+        if map.x_label.starts_with("w_x") {
+            (p.wx, p.wy)
+        } else {
+            (p.theta1_deg, p.theta2_deg)
+        }
+    };
+    let mut out: Vec<Marker> = added
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let (x, y) = at(p);
+            Marker::new(x, y, format!("+{}", i + 1))
+        })
+        .collect();
+    if let Some(c) = certified.filter(|c| c.gap_hz > 0.0) {
+        let (x, y) = at(&c.pose);
+        let label = format!("workspace minimum: {:.2} Hz", c.certified_hz);
+        // At an added pose (within 2 % of the map's width) the two share one marker.
+        let span = super::plots::finite_bounds(map.x_axis.iter().copied())
+            .map_or(1.0, |(a, b)| (b - a).abs().max(1e-12));
+        match out
+            .iter_mut()
+            .find(|m| (m.x - x).hypot(m.y - y) <= 0.02 * span)
+        {
+            Some(m) => m.label = format!("{}, {label}", m.label),
+            None => out.push(Marker::new(x, y, label)),
+        }
+    }
+    out
+}
+
 /// The heat map of mode `k` (0-based) over the workspace, worst f1 pose marked.
 pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64)>) -> Heatmap {
     let mut markers = Vec::new();
@@ -95,6 +134,7 @@ pub fn map_figures(
     label: &str,
     prefix: &str,
     ranges: &[Option<(f64, f64)>],
+    f1_markers: &[Marker],
 ) -> Result<Vec<String>, RenderError> {
     let mut names = Vec::new();
     let mut panels = Vec::new();
@@ -106,12 +146,15 @@ pub fn map_figures(
         {
             break;
         }
-        let h = map_heatmap(
+        let mut h = map_heatmap(
             map,
             k,
             &format!("{label}: f{} over the workspace", k + 1),
             ranges.get(k).copied().flatten(),
         );
+        if k == 0 {
+            h.markers.extend(f1_markers.iter().cloned());
+        }
         let name = format!("{prefix}f{}", k + 1);
         push_figure(
             out,
@@ -238,7 +281,8 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
     md.push_str(&super::fidelity::paper_trust_md(r));
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
-    let names = map_figures(&mut out, &r.map, "Table 1 design", "map_", &[])?;
+    let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
+    let names = map_figures(&mut out, &r.map, "Table 1 design", "map_", &[], &marks)?;
     md.push_str(&format!(
         "\n![f1 to f4 over the workspace]({}.png)\n\nSingle maps: {}.\n",
         names.last().unwrap(),
@@ -416,6 +460,10 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         plots::line_plot(&conv).map_err(|e| RenderError::plot("convergence", e))?,
     );
     md.push_str("\n## Convergence\n\n![convergence](convergence.png)\n");
+    let added = r
+        .refinement
+        .as_ref()
+        .map_or(&[][..], |rf| &rf.added_poses[..]);
     md.push_str(&maps_md(
         &mut out,
         &r.baseline.map,
@@ -423,7 +471,19 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         &base_cap,
         "Optimum",
         "optimum",
+        (
+            &off_grid_markers(&r.baseline.map, r.baseline.certified.as_ref(), &[]),
+            &off_grid_markers(&r.optimum.map, r.optimum.certified.as_ref(), added),
+        ),
     )?);
+    md.push_str(&format!(
+        "\nEach f1 map marks the grid's worst pose and, where it lies off the grid, the least f1 over the continuous workspace{}.\n",
+        if added.is_empty() {
+            ""
+        } else {
+            "; `+1`, `+2`, ... are the poses that pose refinement added"
+        }
+    ));
     push_figure(
         &mut out,
         "baseline_mode_shapes",
@@ -539,6 +599,8 @@ fn linear_clause(rows: &[crate::results::ConstraintRow]) -> String {
 /// The workspace maps of a baseline and an optimum: f1..f4 of each on its own colour scale,
 /// and the ratio optimum / baseline on one scale; the Markdown that shows them. `opt` names
 /// the optimum in titles, `opt_file` in file names.
+/// Both designs' maps and their ratio; `marks` are each f1 map's markers beyond the grid's
+/// worst pose ([`off_grid_markers`]).
 pub fn maps_md(
     out: &mut Vec<Output>,
     base: &MapData,
@@ -546,9 +608,17 @@ pub fn maps_md(
     base_label: &str,
     opt_label: &str,
     opt_file: &str,
+    marks: (&[Marker], &[Marker]),
 ) -> Result<String, RenderError> {
-    map_figures(out, base, base_label, "baseline_map_", &[])?;
-    map_figures(out, opt, opt_label, &format!("{opt_file}_map_"), &[])?;
+    map_figures(out, base, base_label, "baseline_map_", &[], marks.0)?;
+    map_figures(
+        out,
+        opt,
+        opt_label,
+        &format!("{opt_file}_map_"),
+        &[],
+        marks.1,
+    )?;
     let ratio = ratio_map(opt, base);
     ratio_figures(
         out,
@@ -774,6 +844,10 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         &capitalise(&base),
         "Chosen optimum",
         "chosen",
+        (
+            &off_grid_markers(&b.map, b.certified.as_ref(), &[]),
+            &off_grid_markers(&c.map, c.certified.as_ref(), &[]),
+        ),
     )?);
     push_figure(
         &mut out,

@@ -338,6 +338,8 @@ fn paint_panel<DB: DrawingBackend>(
     // Markers.
     let plot = chart.plotting_area().strip_coord_spec();
     let (base_x, base_y) = chart.plotting_area().get_base_pixel();
+    // Label boxes drawn so far: a label that would cover one goes below it.
+    let mut taken: Vec<(i32, i32, i32, i32)> = Vec::new();
     for k in m
         .markers
         .iter()
@@ -354,13 +356,12 @@ fn paint_panel<DB: DrawingBackend>(
         let (tw, th) = plot.estimate_text_size(&k.label, &style).unwrap_or((0, 0));
         let (px, py) = (px - base_x, py - base_y);
         let (pw_i, _) = plot.dim_in_pixel();
-        // Label to the right of the marker, or to the left near the right edge.
-        let lx = if px + 14 + tw as i32 + 6 < pw_i as i32 {
-            px + 14
-        } else {
-            px - 14 - tw as i32
-        };
-        draw_boxed_label(&plot, &k.label, (lx, py - th as i32 / 2), &style)?;
+        if k.label.is_empty() {
+            continue;
+        }
+        let (lx, ly, w, h) = place_label((px, py), (tw as i32, th as i32), pw_i as i32, &taken);
+        taken.push((lx, ly, w, h));
+        draw_boxed_label(&plot, &k.label, (lx, ly), &style)?;
     }
 
     if with_bar {
@@ -373,6 +374,49 @@ fn paint_panel<DB: DrawingBackend>(
         paint_colour_bar(&bar_area, (lo, hi), &m.colour_label, &info)?;
     }
     Ok(plot_span)
+}
+
+/// Where a marker's label box goes (top-left corner, width, height), the marker at `p` in the
+/// plot's pixels, the text `t` (width, height) in a plot `plot_w` wide: beside the marker
+/// (right, else left), else just above or below it, else below the boxes already `taken`,
+/// so that no two labels cover each other.
+fn place_label(
+    p: (i32, i32),
+    t: (i32, i32),
+    plot_w: i32,
+    taken: &[(i32, i32, i32, i32)],
+) -> (i32, i32, i32, i32) {
+    let (px, py) = p;
+    let (tw, th) = t;
+    let right = px + 14;
+    let left = px - 14 - tw;
+    let fits_right = right + tw + 6 < plot_w;
+    let (w, h) = (tw + 8, th + 6);
+    let free = |lx: i32, ly: i32| {
+        !taken
+            .iter()
+            .any(|&(x, y, w2, h2)| lx < x + w2 && x < lx + w && ly < y + h2 && y < ly + h)
+    };
+    let ly0 = py - th / 2;
+    let side = if fits_right { right } else { left };
+    let (lx, ly) = [
+        (right, ly0, fits_right),
+        (left, ly0, left >= 0),
+        (side, ly0 - h + 2, ly0 - h + 2 >= 0),
+        (side, ly0 + h - 2, true),
+    ]
+    .into_iter()
+    .filter(|&(_, _, ok)| ok)
+    .map(|(x, y, _)| (x, y))
+    .find(|&(x, y)| free(x, y))
+    .unwrap_or_else(|| {
+        let mut ly = ly0;
+        while !free(side, ly) {
+            ly += h + 2;
+        }
+        (side, ly)
+    });
+    (lx, ly, w, h)
 }
 
 /// What the colour bar needs to know about the data beyond its range.
@@ -496,4 +540,30 @@ fn paint_colour_bar<DB: DrawingBackend>(
         y += 22;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod label_tests {
+    use super::place_label;
+
+    fn overlap(a: (i32, i32, i32, i32), b: (i32, i32, i32, i32)) -> bool {
+        a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
+    }
+
+    /// A lone label sits right of its marker; a long label whose right side is taken by a
+    /// neighbour's, with no room on the left, goes just above; a third at the same spot
+    /// finds the remaining place. No two boxes overlap.
+    #[test]
+    fn marker_labels_do_not_cover_each_other() {
+        let a = place_label((330, 40), (20, 14), 500, &[]);
+        assert_eq!((a.0, a.1), (344, 33));
+        let b = place_label((220, 34), (220, 14), 500, &[a]);
+        assert!(!overlap(a, b), "{a:?} {b:?}");
+        assert!(b.1 < 34 - 7, "above its marker: {b:?}");
+        let c = place_label((220, 34), (220, 14), 500, &[a, b]);
+        assert!(!overlap(a, c) && !overlap(b, c), "{c:?}");
+        // near the right edge the label goes left
+        let d = place_label((490, 200), (60, 14), 500, &[]);
+        assert_eq!(d.0, 490 - 14 - 60);
+    }
 }
