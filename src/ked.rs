@@ -98,9 +98,10 @@ impl KedProblem {
         d
     }
 
-    /// All linear constraints hold at `x` (to the evaluator's tolerance).
+    /// All linear constraints hold at `x` (to the evaluator's tolerance): the study's
+    /// `[[optimise.linear]]` rows and the slenderness rules ([`Problem::linear_constraints`]).
     pub fn linear_ok(&self, x: &[f64]) -> bool {
-        self.linear.iter().all(|c| {
+        self.linear_constraints().iter().all(|c| {
             c.a.iter().zip(x).map(|(a, v)| a * v).sum::<f64>()
                 <= c.b + crate::optim::evaluator::LINEAR_TOL * (1.0 + c.b.abs())
         })

@@ -2,14 +2,18 @@
 //! `kedopt modes` on the Table 1 design (issue: F = 80.976 Hz at w_y = +-0.5, 22.318 kg).
 
 mod common;
-use common::kedopt;
+use common::{kedopt, tmp};
 
 use std::io::Write;
 use std::process::Stdio;
 
 fn eval_lines(input: &str) -> Vec<serde_json::Value> {
+    eval_lines_of("studies/optimise.toml", input)
+}
+
+fn eval_lines_of(study: &str, input: &str) -> Vec<serde_json::Value> {
     let mut child = kedopt()
-        .args(["eval", "studies/optimise.toml"])
+        .args(["eval", study])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -142,4 +146,31 @@ fn describe_lists_the_poses_and_help_describes_the_protocol() {
     ] {
         assert!(h.contains(s), "`{s}` in eval --help:\n{h}");
     }
+}
+
+/// A study with `min_slenderness` gets the same problem through `kedopt eval` as `kedopt run`
+/// solves: a design whose links are stubbier than the rule (span l_ab = 0.1675 m over
+/// link.h = 0.05 m is 3.35, below 6) is infeasible and the violation names the rule; the
+/// Table 1 links (0.1675 / 0.026 = 6.44) keep it.
+#[test]
+fn eval_keeps_the_slenderness_rule() {
+    let dir = tmp("eval-slender");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("slender.toml");
+    std::fs::write(
+        &path,
+        "[study]\nname = \"s\"\nkind = \"optimise\"\n[workspace]\ngrid = 3\n[optimise]\n\
+         mass_max_kg = 30.0\nmin_slenderness = 6.0\n[optimise.variables]\n\
+         \"link.h\" = { lower = 0.013, upper = 0.052 }\n",
+    )
+    .unwrap();
+    let lines = eval_lines_of(
+        path.to_str().unwrap(),
+        "{\"x\": {\"link.h\": 0.05}}\n{\"x\": {}}\n",
+    );
+    assert_eq!(lines[0]["feasible"], false, "{}", lines[0]);
+    let v = lines[0]["violation"].as_str().unwrap_or_default();
+    assert!(v.contains("link span / h >= 6"), "{v}");
+    assert_eq!(lines[1]["feasible"], true, "{}", lines[1]);
+    assert!(lines[1]["violation"].is_null(), "{}", lines[1]);
 }

@@ -240,19 +240,24 @@ pub fn bench(
         .iter()
         .map(|f| f[0])
         .collect();
+    // on a 2-thread pool, as the design evaluations it is measured against
+    let p2 = exec.pool_builder(2).build().map_err(rt)?;
     let mut cert_ms = Vec::with_capacity(REPS_CERT);
     let mut cert_solves = 0;
     for _ in 0..REPS_CERT {
         let t = Instant::now();
-        let c = crate::run::certify::certify_minimum(
-            study.design(),
-            spec,
-            &study.workspace,
-            &study.samples,
-            &grid_f1,
-            exec,
-        )
-        .map_err(rt)?;
+        let c = p2
+            .install(|| {
+                crate::run::certify::certify_minimum(
+                    study.design(),
+                    spec,
+                    &study.workspace,
+                    &study.samples,
+                    &grid_f1,
+                    exec,
+                )
+            })
+            .map_err(rt)?;
         cert_ms.push(t.elapsed().as_secs_f64() * 1e3);
         cert_solves = c.evaluations;
     }
@@ -520,8 +525,10 @@ fn markdown(
     let c = &j["certify"];
     s += &format!(
         "Certified workspace minimum of the study's design (issue 13; `src/run/certify.rs`): \
-         {:.1} ms median of 7, {} pose solves, i.e. {:.1} design evaluations' worth (nev 1, 2 threads). \
-         An optimise run certifies two designs (the study's and the optimum): {:.1} % of a {}-evaluation run.\n\n",
+         {:.1} ms median of 7 on 2 threads, {} pose solves, i.e. {:.1} design evaluations' worth (nev 1, 2 threads). \
+         An optimise run certifies two designs (the study's and the optimum): {:.1} % of a {}-evaluation run. \
+         Pose refinement certifies each round's optimum besides, and `compare_slenderness` the second optimum: \
+         their cost is in the optimise report.\n\n",
         f(&c["ms"]),
         c["pose_solves"],
         f(&c["designs_worth"]),

@@ -86,7 +86,7 @@ pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64
                 x,
                 y,
                 format!(
-                    "worst: {:.2} Hz at {:.1} deg tilt",
+                    "grid worst: {:.2} Hz at {:.1} deg tilt",
                     w.frequencies_hz[0],
                     tilt_deg(w.wx, w.wy)
                 ),
@@ -468,7 +468,7 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         &mut out,
         &r.baseline.map,
         &r.optimum.map,
-        &base_cap,
+        &base,
         "Optimum",
         "optimum",
         (
@@ -605,11 +605,13 @@ pub fn maps_md(
     out: &mut Vec<Output>,
     base: &MapData,
     opt: &MapData,
-    base_label: &str,
+    base_name: &str,
     opt_label: &str,
     opt_file: &str,
     marks: (&[Marker], &[Marker]),
 ) -> Result<String, RenderError> {
+    // `base_name` as in running text ("study design", "Table 1 design"); titles capitalise it
+    let base_label = &capitalise(base_name);
     map_figures(out, base, base_label, "baseline_map_", &[], marks.0)?;
     map_figures(
         out,
@@ -620,11 +622,7 @@ pub fn maps_md(
         marks.1,
     )?;
     let ratio = ratio_map(opt, base);
-    ratio_figures(
-        out,
-        &ratio,
-        &format!("{opt_label} / {}", base_label.to_lowercase()),
-    )?;
+    ratio_figures(out, &ratio, &format!("{opt_label} / {base_name}"))?;
     Ok(format!(
         "\n## Workspace maps\n\nEach map on its own colour scale (the two designs' frequencies hardly overlap); \
          the ratio map compares them pose by pose.\n\n\
@@ -841,7 +839,7 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         &mut out,
         &b.map,
         &c.map,
-        &capitalise(&base),
+        &base,
         "Chosen optimum",
         "chosen",
         (

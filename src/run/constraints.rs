@@ -83,6 +83,26 @@ fn constraints(study: &Study, cap: f64) -> Vec<Constraint> {
             unit: "m",
         }));
     }
+    if study
+        .file
+        .optimise
+        .as_ref()
+        .is_some_and(|o| o.min_slenderness.is_some())
+    {
+        out.extend(
+            KedProblem::from_study(study)
+                .slenderness_rules()
+                .into_iter()
+                .map(|(name, terms, upper)| Constraint {
+                    name,
+                    kind: "slenderness",
+                    terms: terms.iter().map(|(k, a)| (k.to_string(), *a)).collect(),
+                    upper,
+                    strict: false,
+                    unit: "m",
+                }),
+        );
+    }
     out.extend(
         study
             .design()

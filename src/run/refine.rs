@@ -83,6 +83,8 @@ pub fn optimise_refined(
     let (mut evaluations, mut iterations, mut qp_failures, mut wall_s) = (0, 0, 0, 0.0);
     let mut pose_solves = 0;
     let mut extra_evaluations = 0;
+    // the first round's message goes with its status
+    let mut first_message: Option<String> = None;
     loop {
         let k = rounds.len();
         let round_budget = if k == 0 { budget } else { o.refine_budget() };
@@ -122,11 +124,14 @@ pub fn optimise_refined(
             _ => status,
         };
         let best = out.outcome.best.clone();
+        let message = first_message
+            .get_or_insert_with(|| out.outcome.message.clone())
+            .clone();
         let done = |problem: KedProblem, refinement| Refined {
             problem,
             best: best.clone(),
             status: first_status,
-            message: out.outcome.message.clone(),
+            message: message.clone(),
             evaluations,
             iterations,
             qp_failures,

@@ -355,11 +355,16 @@ fn paint_panel<DB: DrawingBackend>(
         let style = text(LEGEND_PX);
         let (tw, th) = plot.estimate_text_size(&k.label, &style).unwrap_or((0, 0));
         let (px, py) = (px - base_x, py - base_y);
-        let (pw_i, _) = plot.dim_in_pixel();
+        let (pw_i, ph_i) = plot.dim_in_pixel();
         if k.label.is_empty() {
             continue;
         }
-        let (lx, ly, w, h) = place_label((px, py), (tw as i32, th as i32), pw_i as i32, &taken);
+        let (lx, ly, w, h) = place_label(
+            (px, py),
+            (tw as i32, th as i32),
+            (pw_i as i32, ph_i as i32),
+            &taken,
+        );
         taken.push((lx, ly, w, h));
         draw_boxed_label(&plot, &k.label, (lx, ly), &style)?;
     }
@@ -377,45 +382,58 @@ fn paint_panel<DB: DrawingBackend>(
 }
 
 /// Where a marker's label box goes (top-left corner, width, height), the marker at `p` in the
-/// plot's pixels, the text `t` (width, height) in a plot `plot_w` wide: beside the marker
-/// (right, else left), else just above or below it, else below the boxes already `taken`,
-/// so that no two labels cover each other.
+/// plot's pixels, the text `t` (width, height) in a plot of size `plot`: beside the marker
+/// (right, else left), else just above or below it, else the nearest free row above or below,
+/// so that no two labels cover each other. Positions are kept inside the plot as
+/// [`draw_boxed_label`] keeps them, so the box checked is the box drawn.
 fn place_label(
     p: (i32, i32),
     t: (i32, i32),
-    plot_w: i32,
+    plot: (i32, i32),
     taken: &[(i32, i32, i32, i32)],
 ) -> (i32, i32, i32, i32) {
+    const PAD: i32 = 3;
     let (px, py) = p;
     let (tw, th) = t;
+    let (plot_w, plot_h) = plot;
     let right = px + 14;
     let left = px - 14 - tw;
     let fits_right = right + tw + 6 < plot_w;
     let (w, h) = (tw + 8, th + 6);
-    let free = |lx: i32, ly: i32| {
+    let y_max = (plot_h - th - PAD).max(PAD);
+    let inside = |x: i32, y: i32| {
+        (
+            x.clamp(PAD, (plot_w - tw - PAD).max(PAD)),
+            y.clamp(PAD, y_max),
+        )
+    };
+    let free = |(lx, ly): (i32, i32)| {
         !taken
             .iter()
             .any(|&(x, y, w2, h2)| lx < x + w2 && x < lx + w && ly < y + h2 && y < ly + h)
     };
     let ly0 = py - th / 2;
     let side = if fits_right { right } else { left };
-    let (lx, ly) = [
+    let beside = [
         (right, ly0, fits_right),
         (left, ly0, left >= 0),
-        (side, ly0 - h + 2, ly0 - h + 2 >= 0),
+        (side, ly0 - h + 2, true),
         (side, ly0 + h - 2, true),
     ]
     .into_iter()
     .filter(|&(_, _, ok)| ok)
-    .map(|(x, y, _)| (x, y))
-    .find(|&(x, y)| free(x, y))
-    .unwrap_or_else(|| {
-        let mut ly = ly0;
-        while !free(side, ly) {
-            ly += h + 2;
-        }
-        (side, ly)
-    });
+    .map(|(x, y, _)| inside(x, y));
+    // then rows further away, nearest first, as long as they lie inside the plot
+    let rows = (1..)
+        .map(|k| k * (h + 2))
+        .take_while(|d| ly0 - d >= PAD || ly0 + d <= y_max)
+        .flat_map(|d| [ly0 + d, ly0 - d])
+        .filter(|&y| (PAD..=y_max).contains(&y))
+        .map(|y| inside(side, y));
+    let (lx, ly) = beside
+        .chain(rows)
+        .find(|&q| free(q))
+        .unwrap_or_else(|| inside(side, ly0));
     (lx, ly, w, h)
 }
 
@@ -555,15 +573,30 @@ mod label_tests {
     /// finds the remaining place. No two boxes overlap.
     #[test]
     fn marker_labels_do_not_cover_each_other() {
-        let a = place_label((330, 40), (20, 14), 500, &[]);
+        let plot = (500, 400);
+        let a = place_label((330, 40), (20, 14), plot, &[]);
         assert_eq!((a.0, a.1), (344, 33));
-        let b = place_label((220, 34), (220, 14), 500, &[a]);
+        let b = place_label((220, 34), (220, 14), plot, &[a]);
         assert!(!overlap(a, b), "{a:?} {b:?}");
         assert!(b.1 < 34 - 7, "above its marker: {b:?}");
-        let c = place_label((220, 34), (220, 14), 500, &[a, b]);
+        let c = place_label((220, 34), (220, 14), plot, &[a, b]);
         assert!(!overlap(a, c) && !overlap(b, c), "{c:?}");
         // near the right edge the label goes left
-        let d = place_label((490, 200), (60, 14), 500, &[]);
+        let d = place_label((490, 200), (60, 14), plot, &[]);
         assert_eq!(d.0, 490 - 14 - 60);
+    }
+
+    /// At the bottom edge, where the drawing clamps a box into the plot, three labels of
+    /// markers at one point still find three free places inside it.
+    #[test]
+    fn labels_at_the_plot_edge_stay_inside_and_apart() {
+        let plot = (500, 400);
+        let mut taken = Vec::new();
+        for _ in 0..3 {
+            let q = place_label((250, 398), (200, 14), plot, &taken);
+            assert!(q.1 >= 3 && q.1 <= 400 - 14 - 3, "inside: {q:?}");
+            assert!(taken.iter().all(|&t| !overlap(t, q)), "{q:?} vs {taken:?}");
+            taken.push(q);
+        }
     }
 }
