@@ -188,7 +188,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             eprintln!(
                 "{}: ok ({} study `{}`, {} poses)",
                 study.display(),
-                format!("{:?}", s.file.study.kind).to_lowercase(),
+                crate::study::kind_name(s.file.study.kind),
                 s.name(),
                 s.samples.len()
             );
@@ -225,7 +225,7 @@ pub fn unused_tables(study: &Study) -> Vec<String> {
             "solvers",
         ],
     };
-    let name = format!("{kind:?}").to_lowercase();
+    let name = crate::study::kind_name(kind);
     doc.iter()
         .filter(|(k, v)| v.is_table() && !used.contains(&k.as_str()))
         .map(|(k, _)| {

@@ -6,7 +6,6 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use super::beam::{local_frame, to_global, Mat12};
 use super::constraints::{reduce, Reduction, Row};
 use super::frame::Frame;
-use super::timoshenko::{local_mass_for, local_stiffness_for};
 use super::FeError;
 
 /// Symmetric matrix as triplets `(row, col, value)`, both triangles, duplicates to be summed.
@@ -50,17 +49,9 @@ pub fn beam_matrices(frame: &Frame) -> Result<Vec<(Mat12, Mat12)>, FeError> {
         .map(|(i, b)| {
             let (p1, p2) = (frame.nodes[b.n1], frame.nodes[b.n2]);
             let (re, l) = local_frame(&p1, &p2, &b.width_dir).ok_or(FeError::DegenerateBeam(i))?;
-            if !(b.section.w > 0.0 && b.section.h > 0.0) {
-                return Err(FeError::BadSection(i));
-            }
-            if !b.theory.is_valid() {
-                return Err(FeError::BadShearCoefficient(i));
-            }
-            let s = b.section.props();
-            Ok((
-                to_global(&local_stiffness_for(b.theory, &b.material, &s, l), &re),
-                to_global(&local_mass_for(b.theory, &b.material, &s, l), &re),
-            ))
+            b.check(i)?;
+            let (k, m) = b.local_matrices(l);
+            Ok((to_global(&k, &re), to_global(&m, &re)))
         })
         .collect()
 }

@@ -3,9 +3,10 @@
 
 use nalgebra::Vector3;
 
+use super::beam::Mat12;
 use super::rigid::RigidBody;
 use super::section::{Material, Rect};
-use super::timoshenko::BeamTheory;
+use super::timoshenko::{local_mass_for, local_stiffness_for, BeamTheory};
 
 /// A 6-DOF entity of the frame: a beam node or a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -27,6 +28,29 @@ pub struct Beam {
     pub group: usize,
     /// The element's beam theory (Euler-Bernoulli unless set: [`Frame::add_beam`]).
     pub theory: BeamTheory,
+}
+
+impl Beam {
+    /// The section is positive and the theory's shear coefficient valid; `i` names the beam
+    /// in the error.
+    pub fn check(&self, i: usize) -> Result<(), super::FeError> {
+        if !(self.section.w > 0.0 && self.section.h > 0.0) {
+            return Err(super::FeError::BadSection(i));
+        }
+        if !self.theory.is_valid() {
+            return Err(super::FeError::BadShearCoefficient(i));
+        }
+        Ok(())
+    }
+
+    /// The local `(k, m)` at length `l` (after [`Beam::check`]).
+    pub fn local_matrices(&self, l: f64) -> (Mat12, Mat12) {
+        let s = self.section.props();
+        (
+            local_stiffness_for(self.theory, &self.material, &s, l),
+            local_mass_for(self.theory, &self.material, &s, l),
+        )
+    }
 }
 
 /// Joints as deformation-compatibility conditions (paper Eqs. 26-29), eliminated exactly.

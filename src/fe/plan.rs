@@ -16,7 +16,7 @@ use std::sync::{Arc, Mutex};
 use super::beam::{local_frame, to_global, Mat12};
 use super::frame::{Entity, Frame};
 use super::joints::{describe, elimination_order, Coef, Law, Src as LawSrc};
-use super::timoshenko::{local_mass_for, local_stiffness_for, BeamTheory};
+use super::timoshenko::BeamTheory;
 use super::FeError;
 use crate::linalg::{SymSparse, TripletMode};
 
@@ -180,15 +180,6 @@ fn local_key(bm: &super::frame::Beam) -> LocalKey {
             bm.material.g,
         ],
         bm.theory,
-    )
-}
-
-/// The local `(k, m)` of a beam of length `l` (its section already checked positive).
-fn local_matrices(bm: &super::frame::Beam, l: f64) -> (Mat12, Mat12) {
-    let s = bm.section.props();
-    (
-        local_stiffness_for(bm.theory, &bm.material, &s, l),
-        local_mass_for(bm.theory, &bm.material, &s, l),
     )
 }
 
@@ -431,10 +422,8 @@ impl AssemblyPlan {
             .iter()
             .map(|bm| {
                 let (_, l) = local_frame(&frame.nodes[bm.n1], &frame.nodes[bm.n2], &bm.width_dir)?;
-                if !(bm.section.w > 0.0 && bm.section.h > 0.0 && bm.theory.is_valid()) {
-                    return None;
-                }
-                let (k, m) = local_matrices(bm, l);
+                bm.check(0).ok()?;
+                let (k, m) = bm.local_matrices(l);
                 Some((l, local_key(bm), k, m))
             })
             .collect();
@@ -574,12 +563,7 @@ impl AssemblyPlan {
         for (i, (bm, p)) in frame.beams.iter().zip(&self.st.beam_plans).enumerate() {
             let (p1, p2) = (frame.nodes[bm.n1], frame.nodes[bm.n2]);
             let (re, l) = local_frame(&p1, &p2, &bm.width_dir).ok_or(FeError::DegenerateBeam(i))?;
-            if !(bm.section.w > 0.0 && bm.section.h > 0.0) {
-                return Err(FeError::BadSection(i));
-            }
-            if !bm.theory.is_valid() {
-                return Err(FeError::BadShearCoefficient(i));
-            }
+            bm.check(i)?;
             // The plan's local matrices when the length and section match (the same at every
             // pose, so the result does not depend on which poses were solved before).
             let fresh;
@@ -590,7 +574,7 @@ impl AssemblyPlan {
                     (kl, ml)
                 }
                 _ => {
-                    fresh = local_matrices(bm, l);
+                    fresh = bm.local_matrices(l);
                     (&fresh.0, &fresh.1)
                 }
             };

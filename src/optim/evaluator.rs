@@ -326,13 +326,21 @@ impl<'a> Evaluator<'a> {
             if self.cache.contains_key(&key) {
                 continue;
             }
-            if r.was_evaluated() {
-                self.evaluations += 1;
-            }
-            self.next_id = self.next_id.max(r.id + 1);
-            self.cache.insert(key, self.history.len());
-            self.history.push(r);
+            self.insert_saved(r);
         }
+    }
+
+    /// A saved record (preloaded or replayed) enters the history, the cache and the count;
+    /// its index in the history.
+    fn insert_saved(&mut self, r: Record) -> usize {
+        if r.was_evaluated() {
+            self.evaluations += 1;
+        }
+        self.next_id = self.next_id.max(r.id + 1);
+        let i = self.history.len();
+        self.cache.insert(cache_key(&r.x), i);
+        self.history.push(r);
+        i
     }
 
     /// Records of this run's interrupted session, to resume it. Unlike [`Evaluator::preload`]
@@ -466,16 +474,7 @@ impl<'a> Evaluator<'a> {
             let idx = match plan {
                 Plan::Known(i) => i,
                 Plan::Same(j) => idx_of[j],
-                Plan::Replayed(r) => {
-                    if r.was_evaluated() {
-                        self.evaluations += 1;
-                    }
-                    self.next_id = self.next_id.max(r.id + 1);
-                    let i = self.history.len();
-                    self.cache.insert(cache_key(&r.x), i);
-                    self.history.push(*r);
-                    i
-                }
+                Plan::Replayed(r) => self.insert_saved(*r),
                 Plan::New(j) => {
                     if let Some(i) = new_index[j] {
                         i

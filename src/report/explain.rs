@@ -22,7 +22,7 @@ pub fn constraints_md(rows: &[ConstraintRow], optimum: &str) -> String {
         }
     };
     let slack = |r: &ConstraintRow, s: f64, value: f64| {
-        let scale = r.upper.abs().max(value.abs()).max(1e-3);
+        let scale = r.scale(value);
         let text = num(r, s);
         if s < -1e-9 * scale {
             format!("{text} **broken**")

@@ -4,6 +4,15 @@
 use super::md_table;
 use crate::results::{BeamComparison, CertifiedMinimum, SlendernessRow, STUBBY_SLENDERNESS};
 
+/// A group's span / side, bold below [`STUBBY_SLENDERNESS`].
+fn slenderness_cell(r: &SlendernessRow) -> String {
+    if r.stubby() {
+        format!("**{:.2}**", r.slenderness)
+    } else {
+        format!("{:.2}", r.slenderness)
+    }
+}
+
 /// Span over larger section side of every group, and a warning for each member below
 /// [`STUBBY_SLENDERNESS`].
 pub fn slenderness_md(rows: &[SlendernessRow]) -> String {
@@ -17,11 +26,7 @@ pub fn slenderness_md(rows: &[SlendernessRow]) -> String {
                 format!("`{}`", r.group),
                 format!("{:.4}", r.span_m),
                 format!("{:.4}", r.depth_m),
-                if r.stubby() {
-                    format!("**{:.2}**", r.slenderness)
-                } else {
-                    format!("{:.2}", r.slenderness)
-                },
+                slenderness_cell(r),
             ]
         })
         .collect();
@@ -303,17 +308,10 @@ pub fn slenderness_comparison_md(
     ];
     for r in &optimum.slenderness {
         if let Some(w) = v.slenderness.iter().find(|w| w.group == r.group) {
-            let mark = |x: &SlendernessRow| {
-                if x.stubby() {
-                    format!("**{:.2}**", x.slenderness)
-                } else {
-                    format!("{:.2}", x.slenderness)
-                }
-            };
             rows.push(vec![
                 format!("`{}` span / side", r.group),
-                mark(r),
-                mark(w),
+                slenderness_cell(r),
+                slenderness_cell(w),
                 String::new(),
             ]);
         }

@@ -33,6 +33,16 @@ pub fn push_figure(out: &mut Vec<Output>, name: &str, fig: Figure) {
     out.push((format!("{name}.svg"), fig.svg.into_bytes()));
 }
 
+/// A map's plot coordinates of a pose: `(w_x, w_y)` on a cone's map, `(theta1, theta2)` in
+/// degrees on a box's.
+fn map_xy(map: &MapData, wx: f64, wy: f64, theta1_deg: f64, theta2_deg: f64) -> (f64, f64) {
+    if map.x_label.starts_with("w_x") {
+        (wx, wy)
+    } else {
+        (theta1_deg, theta2_deg)
+    }
+}
+
 /// Markers of an f1 map beyond the grid's worst pose: the least f1 over the continuous
 /// workspace (where it lies off the grid) and the poses pose refinement added (`+1`, `+2`...).
 pub fn off_grid_markers(
@@ -40,13 +50,7 @@ pub fn off_grid_markers(
     certified: Option<&crate::results::CertifiedMinimum>,
     added: &[crate::results::PoseAt],
 ) -> Vec<Marker> {
-    let at = |p: &crate::results::PoseAt| {
-        if map.x_label.starts_with("w_x") {
-            (p.wx, p.wy)
-        } else {
-            (p.theta1_deg, p.theta2_deg)
-        }
-    };
+    let at = |p: &crate::results::PoseAt| map_xy(map, p.wx, p.wy, p.theta1_deg, p.theta2_deg);
     let mut out: Vec<Marker> = added
         .iter()
         .enumerate()
@@ -77,11 +81,7 @@ pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64
     let mut markers = Vec::new();
     if k == 0 {
         if let Some(w) = map.worst() {
-            let (x, y) = if map.x_label.starts_with("w_x") {
-                (w.wx, w.wy)
-            } else {
-                (w.theta1_deg, w.theta2_deg)
-            };
+            let (x, y) = map_xy(map, w.wx, w.wy, w.theta1_deg, w.theta2_deg);
             markers.push(Marker::new(
                 x,
                 y,
@@ -127,13 +127,13 @@ pub fn map_range_of(maps: &[&MapData], modes: std::ops::Range<usize>) -> Option<
     }))
 }
 
-/// f1..f4 maps as single figures and as one 2 x 2 grid; `prefix` names the files.
+/// f1..f4 maps as single figures and as one 2 x 2 grid, each on its own colour scale;
+/// `prefix` names the files, `f1_markers` are added to the f1 map.
 pub fn map_figures(
     out: &mut Vec<Output>,
     map: &MapData,
     label: &str,
     prefix: &str,
-    ranges: &[Option<(f64, f64)>],
     f1_markers: &[Marker],
 ) -> Result<Vec<String>, RenderError> {
     let mut names = Vec::new();
@@ -150,7 +150,7 @@ pub fn map_figures(
             map,
             k,
             &format!("{label}: f{} over the workspace", k + 1),
-            ranges.get(k).copied().flatten(),
+            None,
         );
         if k == 0 {
             h.markers.extend(f1_markers.iter().cloned());
@@ -282,7 +282,7 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
     let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
-    let names = map_figures(&mut out, &r.map, "Table 1 design", "map_", &[], &marks)?;
+    let names = map_figures(&mut out, &r.map, "Table 1 design", "map_", &marks)?;
     md.push_str(&format!(
         "\n![f1 to f4 over the workspace]({}.png)\n\nSingle maps: {}.\n",
         names.last().unwrap(),
@@ -375,12 +375,11 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
     let notes = solver_notes(&r.message);
     // With pose refinement the status is the first round's (the optimisation proper); the
     // later rounds' are in the refinement table.
-    let (status, refined, poses) = match &r.refinement {
+    let (refined, poses) = match &r.refinement {
         Some(rf) => {
             let added = rf.added_poses.len();
             let grid = r.f1_hz.len() - added;
             (
-                r.status.to_string(),
                 format!(
                     ", then pose refinement **{}** with {added} added pose{} ({} evaluations)",
                     if rf.accepted {
@@ -394,18 +393,14 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
                 format!("{grid} workspace poses and the {added} that pose refinement added"),
             )
         }
-        None => (
-            r.status.to_string(),
-            String::new(),
-            format!("{} workspace poses", r.f1_hz.len()),
-        ),
+        None => (String::new(), format!("{} workspace poses", r.f1_hz.len())),
     };
     md.push_str(&format!(
         "\nSolver `{}`: **{}**{refined}; {} model evaluations in {:.1} s ({} iterations, {} failed QP steps{}).\n\n\
          Maximise F = {} over {poses}, subject to total mass <= {:.3} kg{}.\n\n\
          **F = {:.3} Hz at {:.3} kg** ({base}: {:.3} Hz at {:.3} kg).\n",
         solver_label(&r.solver),
-        status,
+        r.status,
         r.evaluations,
         r.wall_s,
         r.iterations,
@@ -612,15 +607,8 @@ pub fn maps_md(
 ) -> Result<String, RenderError> {
     // `base_name` as in running text ("study design", "Table 1 design"); titles capitalise it
     let base_label = &capitalise(base_name);
-    map_figures(out, base, base_label, "baseline_map_", &[], marks.0)?;
-    map_figures(
-        out,
-        opt,
-        opt_label,
-        &format!("{opt_file}_map_"),
-        &[],
-        marks.1,
-    )?;
+    map_figures(out, base, base_label, "baseline_map_", marks.0)?;
+    map_figures(out, opt, opt_label, &format!("{opt_file}_map_"), marks.1)?;
     let ratio = ratio_map(opt, base);
     ratio_figures(out, &ratio, &format!("{opt_label} / {base_name}"))?;
     Ok(format!(

@@ -27,10 +27,9 @@ pub struct ConstraintRow {
 }
 
 impl ConstraintRow {
-    /// Active at the optimum: slack within `rtol` of the bound's scale (or of the value's).
-    pub fn active_at_optimum(&self, rtol: f64) -> bool {
-        let scale = self.upper.abs().max(self.optimum_value.abs()).max(1e-3);
-        self.optimum_slack.abs() <= rtol * scale
+    /// The scale a slack at `value` is judged on: the bound's or the value's, at least 1e-3.
+    pub fn scale(&self, value: f64) -> f64 {
+        self.upper.abs().max(value.abs()).max(1e-3)
     }
 }
 

@@ -17,9 +17,7 @@
 //! worst grid poses and the boundary could still be missed (tests/certify.rs checks it against
 //! a 65 x 65 grid).
 
-use crate::analysis::{
-    init_threads, model_frequencies_on, workspace_frequencies_on, AnalysisError, FastModel,
-};
+use crate::analysis::{init_threads, model_frequencies_on, AnalysisError, FastModel, WARM_CHAIN};
 use crate::exec::Executor;
 use crate::kinematics::workspace::Sample;
 use crate::kinematics::{Pose, Workspace};
@@ -294,13 +292,15 @@ pub fn certify_worst(
         .map(|k| k as f64 / BOUNDARY_SAMPLES as f64)
         .collect();
     let rim: Vec<Pose> = ts.iter().map(|&t| space.pose(space.boundary(t))).collect();
-    let rim_f1: Vec<f64> = workspace_frequencies_on(exec, design, &rim, model, 1)?
+    // one model of the design for the sweep and the searches
+    design.check_geometry()?;
+    let fast = FastModel::for_modes(design, model, 1)?;
+    let rim_f1: Vec<f64> = model_frequencies_on(exec, &fast, &rim, 1, WARM_CHAIN)?
         .iter()
         .map(|f| f[0])
         .collect();
 
     // 2. Local searches.
-    let fast = FastModel::for_modes(design, model, 1)?;
     let mut search = Search {
         space,
         model: &fast,
@@ -340,7 +340,7 @@ pub fn certify_worst(
             grid_hz,
             grid_pose: pose_at(samples[g0].pose),
             certified_hz,
-            pose: pose_at(space.pose(u)),
+            pose: pose_at(worst),
             on_boundary: space.on_boundary(u),
             gap_hz,
             gap_percent: 100.0 * gap_hz / grid_hz,
@@ -376,7 +376,7 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/ci.toml");
         let study = Study::load(&path).unwrap();
         let poses: Vec<Pose> = study.samples.iter().map(|s| s.pose).collect();
-        let f1: Vec<f64> = workspace_frequencies_on(
+        let f1: Vec<f64> = crate::analysis::workspace_frequencies_on(
             &Executor::sequential(),
             study.design(),
             &poses,

@@ -7,7 +7,7 @@ use super::refine::optimise_refined;
 use super::solve::{feasible_problem, make_solver};
 use super::{objective_name, provenance, Context, Finished, RunError};
 use crate::ked::KedProblem;
-use crate::optim::{Problem, Record, Solver, Status};
+use crate::optim::{Problem, Record, Status};
 use crate::results::{OptimiseResults, VariableRow, VariantOptimum};
 use crate::study::Study;
 
@@ -19,9 +19,6 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
     let names = problem.names();
     let poses = problem.poses.len();
     let solver = make_solver(&o.solver, &o.trust_region);
-    let mut warm = o.trust_region.clone();
-    warm.rho_begin = (super::refine::WARM_RADIUS * warm.rho_begin).max(warm.rho_end);
-    let warm = make_solver(&o.solver, &warm);
     ctx.monitor.note(&format!(
         "optimising `{}`: {} variables, {poses} poses, mass cap {:.3} kg, budget {} evaluations, solver {}{}",
         study.name(),
@@ -38,17 +35,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
             String::new()
         }
     ));
-    let out = optimise_refined(
-        study,
-        ctx,
-        &problem,
-        solver.as_ref(),
-        warm.as_ref(),
-        o.budget,
-        &replayed,
-        0,
-        study.name(),
-    )?;
+    let out = optimise_refined(study, ctx, &problem, o.budget, &replayed, 0, study.name())?;
     let interrupted = ctx.interrupted();
     let Some(best) = out.best.clone() else {
         if interrupted {
@@ -68,16 +55,9 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
     ));
     // The comparison run: run index after the refinement rounds.
     let slenderness_variant = match o.compare_slenderness {
-        Some(s) if !interrupted => Some(variant(
-            study,
-            ctx,
-            &problem,
-            solver.as_ref(),
-            warm.as_ref(),
-            s,
-            &replayed,
-            rounds_max + 1,
-        )?),
+        Some(s) if !interrupted => {
+            Some(variant(study, ctx, &problem, s, &replayed, rounds_max + 1)?)
+        }
         _ => None,
     };
     let interrupted = ctx.interrupted();
@@ -140,13 +120,10 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
 
 /// The study's problem optimised with `min_slenderness = s` instead (same start, budget,
 /// seed and refinement; runs from `run` on in the history), its optimum certified.
-#[allow(clippy::too_many_arguments)]
 fn variant(
     study: &Study,
     ctx: &Context,
     problem: &KedProblem,
-    solver: &dyn Solver,
-    warm: &dyn Solver,
     s: f64,
     replayed: &[(usize, Record)],
     run: usize,
@@ -156,9 +133,7 @@ fn variant(
     p.min_slenderness = Some(s);
     let label = format!("{} with min_slenderness = {s}", study.name());
     ctx.monitor.note(&format!("comparison run: {label}"));
-    let out = optimise_refined(
-        study, ctx, &p, solver, warm, o.budget, replayed, run, &label,
-    )?;
+    let out = optimise_refined(study, ctx, &p, o.budget, replayed, run, &label)?;
     let Some(best) = out.best.clone() else {
         if ctx.interrupted() {
             return Err(RunError::Interrupted(
@@ -173,9 +148,17 @@ fn variant(
     let p = &out.problem;
     let n_grid = study.samples.len();
     let d = p.design(&best.x);
-    let (certified, _) = super::refine::certify_record(study, p, &best).map_err(
-        RunError::analysis("the comparison optimum cannot be certified"),
-    )?;
+    // the last refinement round certified it already
+    let certified = match out.certified.clone() {
+        Some(c) => c,
+        None => {
+            super::refine::certify_record(study, p, &best)
+                .map_err(RunError::analysis(
+                    "the comparison optimum cannot be certified",
+                ))?
+                .0
+        }
+    };
     ctx.monitor.note(&format!(
         "with min_slenderness = {s}: F = {:.3} Hz (certified {:.3}) at {:.3} kg after {} evaluations ({})",
         best.objective.unwrap_or(f64::NAN),

@@ -102,25 +102,14 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
     // objective, whose value the grid can overstate).
     if matches!(base_problem.aggregate, crate::optim::Aggregate::Min) {
         for p in front.iter_mut() {
-            let mut d = study.design().clone();
-            for (k, v) in &p.design {
-                d.set(k, *v).expect("known key");
-            }
             // the grid f1 of this design, as its cap's run evaluated it
             let x: Vec<f64> = names.iter().map(|n| p.design[n]).collect();
             let rec = all
                 .iter()
-                .find(|r| r.x == x && r.per_pose.len() == study.samples.len())
+                .find(|r| r.x == x)
                 .expect("a front point is an evaluated record");
-            let c = super::certify::certify_minimum(
-                &d,
-                study.model(),
-                &study.workspace,
-                &study.samples,
-                &rec.per_pose,
-                &ctx.executor,
-            )
-            .map_err(RunError::analysis("a front point cannot be certified"))?;
+            let (c, _) = super::refine::certify_record(study, &base_problem, rec)
+                .map_err(RunError::analysis("a front point cannot be certified"))?;
             p.certified_hz = Some(c.certified_hz);
         }
     }

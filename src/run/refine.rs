@@ -21,13 +21,14 @@
 use rayon::prelude::*;
 
 use super::certify::{certify_worst, pose_at};
-use super::solve::{convergence, run_solver};
+use super::solve::{convergence, make_solver, run_solver};
 use super::{Context, RunError};
 use crate::analysis::{AnalysisError, FastModel};
 use crate::ked::KedProblem;
 use crate::kinematics::Pose;
 use crate::optim::solver::Scaling;
-use crate::optim::{Problem, Record, Solver, Status};
+use crate::optim::trust_region::TrSettings;
+use crate::optim::{Problem, Record, Status};
 use crate::results::{CertifiedMinimum, RefineRound, Refinement};
 use crate::study::Study;
 
@@ -49,6 +50,9 @@ pub struct Refined {
     /// a round adds a pose (the objective then has one pose more).
     pub convergence: Vec<(usize, f64)>,
     pub refinement: Option<Refinement>,
+    /// The last round's certified minimum of `best`, when refinement ended with it (accepted
+    /// or out of rounds); `None` without refinement or after an interrupt.
+    pub certified: Option<CertifiedMinimum>,
 }
 
 /// The first trust-region radius of the rounds after the first, as a fraction of
@@ -56,22 +60,32 @@ pub struct Refined {
 /// pose moves only a little.
 pub const WARM_RADIUS: f64 = 0.1;
 
-/// Optimise `problem` (the study's grid) with `budget` evaluations, refined by the exchange
-/// method if the study asks for it; `warm` runs the rounds after the first. Rounds are runs
-/// `first_run`, `first_run + 1`, ...
-#[allow(clippy::too_many_arguments)]
+/// The first trust-region radius of a round after the first.
+fn warm_radius(tr: &TrSettings) -> f64 {
+    (WARM_RADIUS * tr.rho_begin).max(tr.rho_end)
+}
+
+/// Optimise `problem` (the study's grid) with `budget` evaluations by the study's solver,
+/// refined by the exchange method if the study asks for it. Rounds are runs `first_run`,
+/// `first_run + 1`, ...
 pub fn optimise_refined(
     study: &Study,
     ctx: &Context,
     problem: &KedProblem,
-    solver: &dyn Solver,
-    warm: &dyn Solver,
     budget: usize,
     replayed: &[(usize, Record)],
     first_run: usize,
     label: &str,
 ) -> Result<Refined, RunError> {
     let o = study.file.optimise.as_ref().expect("validated");
+    let solver = make_solver(&o.solver, &o.trust_region);
+    let warm = make_solver(
+        &o.solver,
+        &TrSettings {
+            rho_begin: warm_radius(&o.trust_region),
+            ..o.trust_region.clone()
+        },
+    );
     let rounds_max = o.refine_rounds();
     let tolerance = o.refine_tolerance();
     let n_grid = study.samples.len();
@@ -96,7 +110,11 @@ pub fn optimise_refined(
         let out = run_solver(
             ctx,
             &problem,
-            if k == 0 { solver } else { warm },
+            if k == 0 {
+                solver.as_ref()
+            } else {
+                warm.as_ref()
+            },
             study.file.study.seed,
             round_budget,
             std::mem::take(&mut prior),
@@ -127,7 +145,22 @@ pub fn optimise_refined(
         let message = first_message
             .get_or_insert_with(|| out.outcome.message.clone())
             .clone();
-        let done = |problem: KedProblem, refinement| Refined {
+        // (`rounds` and `pose_solves` as they stand when the run ends)
+        let done = |problem: KedProblem,
+                    rounds: &[RefineRound],
+                    pose_solves: usize,
+                    accepted: bool,
+                    certified| Refined {
+            refinement: (rounds_max > 0).then(|| Refinement {
+                tolerance,
+                rounds_max,
+                budget_per_round: o.refine_budget(),
+                accepted,
+                added_poses: added(&problem, n_grid),
+                rounds: rounds.to_vec(),
+                extra_evaluations,
+                pose_solves,
+            }),
             problem,
             best: best.clone(),
             status: first_status,
@@ -137,23 +170,13 @@ pub fn optimise_refined(
             qp_failures,
             wall_s,
             convergence: conv.clone(),
-            refinement,
+            certified,
         };
         let Some(b) = best
             .clone()
             .filter(|_| rounds_max > 0 && !ctx.interrupted())
         else {
-            let refinement = (rounds_max > 0).then(|| Refinement {
-                tolerance,
-                rounds_max,
-                budget_per_round: o.refine_budget(),
-                accepted: false,
-                added_poses: added(&problem, n_grid),
-                rounds: rounds.clone(),
-                extra_evaluations,
-                pose_solves,
-            });
-            return Ok(done(problem, refinement));
+            return Ok(done(problem, &rounds, pose_solves, false, None));
         };
         let f = b.objective.expect("a feasible record has its objective");
         let (cert, worst) = certify_record(study, &problem, &b)
@@ -187,25 +210,19 @@ pub fn optimise_refined(
             status,
             objective_hz: f,
             mass_kg: b.mass,
-            certified: cert,
+            certified: cert.clone(),
             added: add,
         });
         if !add {
-            let refinement = Some(Refinement {
-                tolerance,
-                rounds_max,
-                budget_per_round: o.refine_budget(),
-                accepted,
-                added_poses: added(&problem, n_grid),
-                rounds: rounds.clone(),
-                extra_evaluations,
-                pose_solves,
-            });
-            return Ok(done(problem, refinement));
+            return Ok(done(problem, &rounds, pose_solves, accepted, Some(cert)));
         }
         // The next round: one pose more, from this optimum, with the records near it.
-        let rho = (WARM_RADIUS * o.trust_region.rho_begin).max(o.trust_region.rho_end);
-        let near = near_records(&problem, &out.history, &b.x, 2.0 * rho);
+        let near = near_records(
+            &problem,
+            &out.history,
+            &b.x,
+            2.0 * warm_radius(&o.trust_region),
+        );
         problem.poses.push(worst);
         problem.start = b.x.clone();
         prior = extend_records(&problem, near).map_err(RunError::analysis(
@@ -265,15 +282,16 @@ fn near_records(problem: &KedProblem, history: &[Record], x: &[f64], radius: f64
 }
 
 /// `records` (evaluated on all of `problem`'s poses but the last) completed with f1 and f2 at
-/// the last pose, their objective recomputed and re-judged. Designs in parallel, each on its
-/// own; the order is kept, so the result is the same on any number of threads.
+/// the last pose, their objective recomputed (the run they are preloaded into judges their
+/// feasibility, [`run_solver`]). Designs in parallel, each on its own; the order is kept, so
+/// the result is the same on any number of threads.
 fn extend_records(
     problem: &KedProblem,
     records: Vec<Record>,
 ) -> Result<Vec<Record>, AnalysisError> {
     let pose = *problem.poses.last().expect("a pose was added");
     let agg = problem.aggregate();
-    let solved: Vec<Result<Record, AnalysisError>> = problem.executor.install(|| {
+    problem.executor.install(|| {
         records
             .into_par_iter()
             .map(|mut r| {
@@ -287,7 +305,5 @@ fn extend_records(
                 Ok(r)
             })
             .collect()
-    });
-    let ev = crate::optim::Evaluator::new(problem);
-    solved.into_iter().map(|r| r.map(|r| ev.judge(r))).collect()
+    })
 }

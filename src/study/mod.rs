@@ -72,7 +72,7 @@ pub enum Kind {
 }
 
 /// A kind as study files spell it.
-fn kind_name(k: Kind) -> &'static str {
+pub fn kind_name(k: Kind) -> &'static str {
     match k {
         Kind::Paper => "paper",
         Kind::Optimise => "optimise",
