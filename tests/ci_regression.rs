@@ -11,23 +11,10 @@ use std::path::Path;
 /// Tolerance of the gate: the run is deterministic, so only round-off may differ.
 const RTOL: &str = "1e-6";
 
-fn run_ci(dir: &Path) {
-    let out = kedopt()
-        .args(["run", "studies/ci.toml", "-o"])
-        .arg(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "ci run failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 #[test]
 fn ci_optimum_matches_the_committed_baseline_and_a_moved_optimum_fails() {
     let dir = tmp("ci");
-    run_ci(&dir);
+    run_study("studies/ci.toml", &dir);
     let ok = kedopt()
         .arg("check")
         .arg(&dir)
@@ -81,7 +68,7 @@ fn ci_optimum_matches_the_committed_baseline_and_a_moved_optimum_fails() {
 #[test]
 fn report_rerenders_the_same_files_from_results_json() {
     let dir = tmp("ci-report");
-    run_ci(&dir);
+    run_study("studies/ci.toml", &dir);
     let copy = tmp("ci-report-copy");
     std::fs::create_dir_all(&copy).unwrap();
     std::fs::copy(dir.join("results.json"), copy.join("results.json")).unwrap();
@@ -165,8 +152,8 @@ fn full_problem_optimum_matches_its_baseline_and_a_2_percent_regression_fails() 
 }
 
 /// The gate on a small Pareto sweep: the point at the Table 1 mass through `kedopt check`,
-/// and every front point's F and mass to the check's own tolerance for F (1e-6 relative:
-/// the sweep is deterministic for its seed).
+/// and every front point's F, mass and certified F to the check's own tolerance for F (1e-6
+/// relative: the sweep is deterministic for its seed).
 #[test]
 fn small_pareto_sweep_matches_its_baseline() {
     let dir = tmp("ci-pareto");
@@ -184,7 +171,8 @@ fn small_pareto_sweep_matches_its_baseline() {
     );
     assert_eq!(a.len(), b.len(), "front size");
     for (p, q) in a.iter().zip(b) {
-        for key in ["objective_hz", "cap_kg"] {
+        assert_eq!(p["cap_kg"], q["cap_kg"], "front point caps");
+        for key in ["objective_hz", "mass_kg", "certified_hz"] {
             let (x, y) = (p[key].as_f64().unwrap(), q[key].as_f64().unwrap());
             assert!(
                 (x - y).abs() <= 1e-6 * y.abs(),

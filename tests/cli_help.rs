@@ -60,37 +60,33 @@ fn validate_warns_about_tables_the_kind_does_not_use() {
          [pareto]\ncaps = 3\nmass_min_kg = 20.0\nmass_max_kg = 24.0\nbudget_per_cap = 10\n",
     )
     .unwrap();
-    let out = kedopt().arg("validate").arg(&f).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let err = stderr_of_success(kedopt().arg("validate").arg(&f));
     assert!(
         err.contains("warning:") && err.contains("[pareto] does not apply to a paper study"),
         "{err}"
     );
-    let out = kedopt()
-        .args(["validate", "studies/paper.toml"])
-        .output()
-        .unwrap();
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    let err = stderr_of_success(kedopt().args(["validate", "studies/paper.toml"]));
+    assert!(!err.contains("warning"), "{err}");
+}
+
+/// The command's stderr, the command having succeeded (so a check of what stderr lacks
+/// cannot pass on a failed run).
+fn stderr_of_success(c: &mut std::process::Command) -> String {
+    let out = c.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    err
 }
 
 #[test]
 fn modes_outside_the_workspace_warns() {
-    let out = kedopt()
-        .args(["modes", "studies/paper.toml", "--theta1", "40"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let err = stderr_of_success(kedopt().args(["modes", "studies/paper.toml", "--theta1", "40"]));
     assert!(
         err.contains("warning:") && err.contains("outside the study's workspace"),
         "{err}"
     );
-    let out = kedopt()
-        .args(["modes", "studies/paper.toml", "--theta1", "10"])
-        .output()
-        .unwrap();
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("outside"));
+    let err = stderr_of_success(kedopt().args(["modes", "studies/paper.toml", "--theta1", "10"]));
+    assert!(!err.contains("outside"), "{err}");
 }
 
 /// `description` is documented in the study schema the README shows.
@@ -152,7 +148,7 @@ fn check_refuses_another_study_and_says_what_it_compares() {
     let mut old: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string("tests/baselines/ci.json").unwrap()).unwrap();
     old.as_object_mut().unwrap().remove("check_tolerances");
-    let dir = std::env::temp_dir().join(format!("kedopt-check-old-{}", std::process::id()));
+    let dir = tmp("check-old");
     std::fs::create_dir_all(&dir).unwrap();
     let old_path = dir.join("ci-old.json");
     std::fs::write(&old_path, serde_json::to_string(&old).unwrap()).unwrap();

@@ -13,6 +13,9 @@
 //! grid's least (80.976 Hz, the 9 x 9 grid's too): the certified minimum must lie at or below
 //! the Cartesian grid's minimum and within 0.05 % of the polar grid's, which samples the rim.
 
+mod common;
+use common::polar_min_of;
+
 use std::path::Path;
 
 use kedopt::analysis::workspace_frequencies;
@@ -43,28 +46,6 @@ fn grid_min(study: &Study, model: ModelSpec, tilt_max: f64, n: usize) -> f64 {
 /// Least f1 over the polar grid: `n` radii `s i / (n - 1)` times `n` azimuths `2 pi j / n`.
 fn polar_min(study: &Study, model: ModelSpec, tilt_max: f64, n: usize) -> f64 {
     polar_min_of(study.design(), model, tilt_max, n)
-}
-
-fn polar_min_of(
-    design: &kedopt::mechanism::Design,
-    model: ModelSpec,
-    tilt_max: f64,
-    n: usize,
-) -> f64 {
-    let s = tilt_max.sin();
-    let mut poses = vec![Pose::HOME];
-    for i in 1..n {
-        let r = s * i as f64 / (n - 1) as f64;
-        for j in 0..n {
-            let phi = std::f64::consts::TAU * j as f64 / n as f64;
-            poses.push(Pose::from_axis(r * phi.cos(), r * phi.sin()).unwrap());
-        }
-    }
-    workspace_frequencies(design, &poses, model, 1, true)
-        .unwrap()
-        .iter()
-        .map(|f| f[0])
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The Table 1 design, both beam theories: the certified minimum is never above the study
@@ -342,51 +323,6 @@ fn the_optimiser_keeps_min_slenderness() {
     assert_eq!(r.optimum.slenderness.len(), 7);
     let c = r.optimum.certified.as_ref().unwrap();
     assert!(c.certified_hz <= c.grid_hz);
-}
-
-/// Every point of a small Pareto sweep (tests/studies/pareto_small.toml, Timoshenko beams, a
-/// 5 x 5 grid of the 30-degree cone) carries its certified F: never above the point's grid F,
-/// within 0.05 % of the least f1 over the 65 x 65 polar grid (which samples the rim), and
-/// never above it by more than that.
-#[test]
-fn every_front_point_carries_its_certified_minimum() {
-    let dir = std::env::temp_dir().join(format!("kedopt-front-cert-{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kedopt"))
-        .args(["run", "tests/studies/pareto_small.toml", "-o"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
-    let study = Study::load("tests/studies/pareto_small.toml").unwrap();
-    let front = r["front"].as_array().unwrap();
-    assert!(front.len() >= 4);
-    for p in front {
-        let grid = p["objective_hz"].as_f64().unwrap();
-        let cert = p["certified_hz"]
-            .as_f64()
-            .expect("certified F of a front point");
-        assert!(
-            cert <= grid + 1e-9 * grid,
-            "certified {cert} above grid {grid}"
-        );
-        let mut d = study.design().clone();
-        for (k, v) in p["design"].as_object().unwrap() {
-            d.set(k, v.as_f64().unwrap()).unwrap();
-        }
-        let polar = polar_min_of(&d, study.model(), 30f64.to_radians(), 65);
-        let rel = (cert - polar) / polar;
-        assert!(
-            rel.abs() <= 5e-4,
-            "cap {}: certified {cert} vs polar {polar} ({rel:e})",
-            p["cap_kg"]
-        );
-    }
 }
 
 /// The exchange method (`refine_poses`, tests/studies/refine.toml: the CI problem on a 5 x 5

@@ -1,10 +1,10 @@
 //! The Pareto sweep on a small study: every front point feasible for its cap, the front
 //! non-dominated with F increasing in mass, the point at the Table 1 mass better than the
-//! Table 1 design, one shared cache (no design evaluated twice), and the same front with one
-//! and two threads.
+//! Table 1 design, one shared cache (no design evaluated twice), every point's certified F
+//! against a dense polar grid, and the same front with one and two threads.
 
 mod common;
-use common::{kedopt, tmp};
+use common::{kedopt, polar_min_of, tmp};
 
 fn run(dir: &std::path::Path, threads: &str) -> serde_json::Value {
     let out = kedopt()
@@ -73,6 +73,32 @@ fn small_sweep_gives_a_feasible_increasing_front() {
         );
     }
     assert_eq!(evaluated as u64, r["evaluations"].as_u64().unwrap());
+
+    // Issue 13: every front point carries its certified F: never above the point's grid F,
+    // and within 0.05 % of the least f1 over the 65 x 65 polar grid (which samples the rim)
+    // either way (common::polar_min_of).
+    let study = kedopt::study::Study::load("tests/studies/pareto_small.toml").unwrap();
+    for p in front {
+        let grid = p["objective_hz"].as_f64().unwrap();
+        let cert = p["certified_hz"]
+            .as_f64()
+            .expect("certified F of a front point");
+        assert!(
+            cert <= grid + 1e-9 * grid,
+            "certified {cert} above grid {grid}"
+        );
+        let mut d = study.design().clone();
+        for (k, v) in p["design"].as_object().unwrap() {
+            d.set(k, v.as_f64().unwrap()).unwrap();
+        }
+        let polar = polar_min_of(&d, study.model(), 30f64.to_radians(), 65);
+        let rel = (cert - polar) / polar;
+        assert!(
+            rel.abs() <= 5e-4,
+            "cap {}: certified {cert} vs polar {polar} ({rel:e})",
+            p["cap_kg"]
+        );
+    }
 
     // Deterministic whatever the thread count.
     let one = run(&tmp("pareto-1"), "1");

@@ -104,3 +104,30 @@ pub fn tmp(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     d
 }
+
+/// Least f1 of `design` over a polar grid of the cone `tilt_max`: `n` radii `s i / (n - 1)`
+/// (`s = sin tilt_max`) times `n` azimuths `2 pi j / n`, so it samples the rim, where a
+/// Cartesian grid has few points (brute force on the fast path, itself checked against the
+/// dense oracle in tests/fast_path.rs).
+pub fn polar_min_of(
+    design: &kedopt::mechanism::Design,
+    model: kedopt::mechanism::ModelSpec,
+    tilt_max: f64,
+    n: usize,
+) -> f64 {
+    use kedopt::kinematics::Pose;
+    let s = tilt_max.sin();
+    let mut poses = vec![Pose::HOME];
+    for i in 1..n {
+        let r = s * i as f64 / (n - 1) as f64;
+        for j in 0..n {
+            let phi = std::f64::consts::TAU * j as f64 / n as f64;
+            poses.push(Pose::from_axis(r * phi.cos(), r * phi.sin()).unwrap());
+        }
+    }
+    kedopt::analysis::workspace_frequencies(design, &poses, model, 1, true)
+        .unwrap()
+        .iter()
+        .map(|f| f[0])
+        .fold(f64::INFINITY, f64::min)
+}
