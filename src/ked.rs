@@ -5,7 +5,12 @@ use crate::analysis::workspace_frequencies_on;
 use crate::exec::Executor;
 use crate::kinematics::Pose;
 use crate::mechanism::{Design, ModelSpec};
-use crate::optim::{Aggregate, EvalOutcome, LinearConstraint, Problem};
+use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum};
+use crate::mechanism::solids::{pair_name, Solids};
 use crate::study::{Objective, Study};
 
 /// A linear rule `sum(coefficient * value of key) <= upper` as `(name, terms, upper)`.
@@ -31,6 +36,133 @@ pub struct KedProblem {
     /// How each design's poses are run: the library's plain executor unless the caller
     /// chooses another ([`KedProblem::with_executor`]; the CLI's spins and pins).
     pub executor: Executor,
+    /// `[optimise] min_clearance_m`: the members' clearance over the continuous workspace
+    /// (docs/model.md Sect. 7), an explicit constraint of the design.
+    pub clearance: Arc<ClearanceConstraint>,
+}
+
+/// The clearance over the continuous workspace as an explicit, semi-infinite constraint:
+/// `clearance(pair, pose) >= floor` for every rule pair and every pose. Its exact test is the
+/// workspace search (`mechanism::clearance`, memoised per design); the rows the solver
+/// linearises are the pairs at the poses where evaluated designs had their least clearance
+/// (learnt in history order, so a resumed run has the same rows).
+#[derive(Debug)]
+pub struct ClearanceConstraint {
+    /// Least clearance every rule pair must keep [m].
+    pub floor: f64,
+    pub search: ClearanceSearch,
+    /// (pair, pose) rows, in the order learnt.
+    critical: Mutex<Vec<((usize, usize), Pose)>>,
+    memo: Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>,
+}
+
+/// Rows whose clearance exceeds the floor by more than this are left out (inactive) [m].
+const ROW_BAND: f64 = 0.01;
+/// The exact test accepts a design whose least clearance is at least the floor plus this
+/// [m]: the search is a refinement, so the optimum keeps a micrometre in hand.
+pub const CLEARANCE_SAFETY: f64 = 1e-6;
+/// Rows learnt per pair at most.
+const ROWS_PER_PAIR: usize = 4;
+
+impl ClearanceConstraint {
+    pub fn new(floor: f64, search: ClearanceSearch) -> Self {
+        ClearanceConstraint {
+            floor,
+            search,
+            critical: Mutex::new(Vec::new()),
+            memo: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// The pairs' least clearances of `design` that the exact test needs (refined wherever
+    /// they may come below the floor), memoised by the variable vector `x`.
+    pub fn minima(&self, x: &[f64], design: &Design) -> Vec<PairMinimum> {
+        let key = crate::optim::evaluator::cache_key(x);
+        if let Some(v) = self.memo.lock().expect("memo").get(&key) {
+            return v.clone();
+        }
+        let v = self.search.search(design, self.floor + CLEARANCE_SAFETY);
+        self.memo.lock().expect("memo").insert(key, v.clone());
+        v
+    }
+
+    /// The exact test: the design's least clearance at least the floor (plus
+    /// [`CLEARANCE_SAFETY`]); `x` keys the memo.
+    pub fn check(&self, x: &[f64], design: &Design) -> Result<(), String> {
+        let m = self.minima(x, design);
+        match least(&m) {
+            Some(l) if l.clearance < self.floor + CLEARANCE_SAFETY => Err(format!(
+                "clearance {:.3} mm < min_clearance_m {:.3} mm: {} at theta1 = {:.3} deg, theta2 = {:.3} deg",
+                l.clearance * 1e3,
+                self.floor * 1e3,
+                pair_name(l.pair),
+                l.pose.theta1.to_degrees(),
+                l.pose.theta2.to_degrees()
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    fn learn(&self, x: &[f64], design: &Design) {
+        let m = self.minima(x, design);
+        let mut crit = self.critical.lock().expect("rows");
+        for p in m
+            .iter()
+            .filter(|p| p.refined && p.clearance < self.floor + ROW_BAND)
+        {
+            let same = crit.iter().filter(|(q, _)| *q == p.pair);
+            let mut n = 0;
+            let mut near = false;
+            for (_, pose) in same {
+                n += 1;
+                near |= (pose.theta1 - p.pose.theta1).abs() < 1e-3
+                    && (pose.theta2 - p.pose.theta2).abs() < 1e-3;
+            }
+            if !near && n < ROWS_PER_PAIR {
+                crit.push((p.pair, p.pose));
+            }
+        }
+    }
+
+    /// The rows at the learnt poses, with central-difference gradients in `keys`.
+    fn rows(&self, x: &[f64], design: &Design, keys: &[&'static str]) -> Vec<ExplicitRow> {
+        let crit = self.critical.lock().expect("rows").clone();
+        if crit.is_empty() {
+            return vec![];
+        }
+        let solids = Solids::new(design);
+        let live: Vec<_> = crit
+            .into_iter()
+            .map(|(p, pose)| {
+                (
+                    p,
+                    pose,
+                    solids.pair_clearance(p, pose) - self.floor - CLEARANCE_SAFETY,
+                )
+            })
+            .filter(|r| r.2 < ROW_BAND)
+            .collect();
+        if live.is_empty() {
+            return vec![];
+        }
+        let mut grads = vec![vec![0.0; x.len()]; live.len()];
+        for (i, k) in keys.iter().enumerate() {
+            let h = 1e-7;
+            let mut dp = design.clone();
+            dp.set(k, x[i] + h).expect("known key");
+            let mut dm = design.clone();
+            dm.set(k, x[i] - h).expect("known key");
+            let (sp, sm) = (Solids::new(&dp), Solids::new(&dm));
+            for (r, (p, pose, _)) in live.iter().enumerate() {
+                grads[r][i] =
+                    (sp.pair_clearance(*p, *pose) - sm.pair_clearance(*p, *pose)) / (2.0 * h);
+            }
+        }
+        live.into_iter()
+            .zip(grads)
+            .map(|((_, _, value), gradient)| ExplicitRow { value, gradient })
+            .collect()
+    }
 }
 
 impl KedProblem {
@@ -80,7 +212,19 @@ impl KedProblem {
             linear,
             min_slenderness: o.min_slenderness,
             executor: Executor::plain(),
+            clearance: Arc::new(ClearanceConstraint::new(
+                o.min_clearance_m,
+                ClearanceSearch::new(&study.workspace),
+            )),
         }
+    }
+
+    /// The least clearance of the design at `x` over the continuous workspace, with its pair
+    /// and pose (`None`: the geometry is impossible).
+    pub fn least_clearance(&self, x: &[f64]) -> Option<PairMinimum> {
+        let d = self.design(x);
+        d.check_geometry().ok()?;
+        least(&self.clearance.minima(x, &d))
     }
 
     /// The problem with its designs run by `executor`.
@@ -212,6 +356,26 @@ impl Problem for KedProblem {
     }
     fn geometry_ok(&self, x: &[f64]) -> Result<(), String> {
         self.design(x).check_geometry().map_err(|e| e.to_string())
+    }
+    fn explicit_rows(&self, x: &[f64]) -> Vec<ExplicitRow> {
+        let d = self.design(x);
+        if d.check_geometry().is_err() {
+            return vec![];
+        }
+        self.clearance.rows(x, &d, &self.keys)
+    }
+    fn explicit_check(&self, x: &[f64]) -> Result<(), String> {
+        let d = self.design(x);
+        if d.check_geometry().is_err() {
+            return Ok(()); // screened as impossible geometry before this matters
+        }
+        self.clearance.check(x, &d)
+    }
+    fn learn(&self, x: &[f64]) {
+        let d = self.design(x);
+        if d.check_geometry().is_ok() {
+            self.clearance.learn(x, &d);
+        }
     }
     fn evaluate(&self, x: &[f64]) -> EvalOutcome {
         let d = self.design(x);

@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod cli;
 pub mod exec;
 pub mod fe;
+pub mod geometry;
 pub mod ked;
 pub mod kinematics;
 pub mod linalg;

@@ -21,7 +21,8 @@ The objective as a JSON-lines protocol for external solvers (stdin -> stdout).
 
 `--describe` prints one object and exits:
   {\"variables\": [{\"name\", \"lower\", \"upper\", \"start\"}, ...],
-   \"mass_max_kg\", \"poses\" (how many), \"pose_list\": [{\"index\", \"theta1_deg\",
+   \"mass_max_kg\", \"min_clearance_m\" (the least clearance every rule pair of members
+   must keep over the continuous workspace), \"poses\" (how many), \"pose_list\": [{\"index\", \"theta1_deg\",
    \"theta2_deg\", \"w_x\", \"w_y\"}, ...] (in the order of f1_hz)}
 
 Otherwise every stdin line is one design and gets exactly one stdout line, flushed:
@@ -29,9 +30,12 @@ Otherwise every stdin line is one design and gets exactly one stdout line, flush
    or  {\"x\": [0.065, ...]}        (the free variables, in --describe's order)
   out: {\"objective\": F [Hz] or null, \"mass_kg\", \"feasible\": bool,
         \"f1_hz\": [f1 at every pose], \"error\": null or why the line was not evaluated,
+        \"clearance_m\": the least clearance of the members over the continuous workspace
+        (negative: they overlap by that depth; null where the geometry is impossible),
         \"violation\": null or which bounds/constraints the design breaks, \"time_s\"}
 
-A design outside its bounds or over the mass cap or a [[optimise.linear]] constraint is
+A design outside its bounds, over the mass cap, below min_clearance_m or breaking a
+[[optimise.linear]] constraint is
 still evaluated, with feasible = false and `violation` naming each broken bound or
 constraint. A malformed or blank line gets an answer with `error` set; the stream goes on.
 Fields are only added between versions, never renamed or removed.";
@@ -40,6 +44,7 @@ pub fn describe(problem: &KedProblem, study: &Study) -> Value {
     json!({
         "variables": problem.keys.iter().enumerate().map(|(i, k)| json!({"name": k, "lower": problem.lower[i], "upper": problem.upper[i], "start": problem.start[i]})).collect::<Vec<_>>(),
         "mass_max_kg": problem.mass_max,
+        "min_clearance_m": problem.clearance.floor,
         "poses": problem.poses.len(),
         "pose_list": study.samples.iter().enumerate().map(|(i, s)| json!({
             "index": i,
@@ -54,7 +59,7 @@ pub fn describe(problem: &KedProblem, study: &Study) -> Value {
 /// Answer one input line of `study`'s problem.
 pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
     let t = std::time::Instant::now();
-    let fail = |msg: String| json!({"objective": null, "mass_kg": null, "feasible": false, "f1_hz": [], "error": msg, "violation": null, "time_s": 0.0});
+    let fail = |msg: String| json!({"objective": null, "mass_kg": null, "feasible": false, "f1_hz": [], "error": msg, "violation": null, "clearance_m": null, "time_s": 0.0});
     if line.trim().is_empty() {
         return fail("blank line: expected {\"x\": {...}} or {\"x\": [...]}".into());
     }
@@ -122,23 +127,26 @@ pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
         Value::String(broken.join("; "))
     };
     if let Err(e) = inner.geometry_ok(&xs) {
-        return json!({"objective": null, "mass_kg": mass, "feasible": false, "f1_hz": [], "error": e, "violation": violation, "time_s": t.elapsed().as_secs_f64()});
+        return json!({"objective": null, "mass_kg": mass, "feasible": false, "f1_hz": [], "error": e, "violation": violation, "clearance_m": null, "time_s": t.elapsed().as_secs_f64()});
     }
+    let clearance = inner.least_clearance(&xs).map(|p| p.clearance);
+    let clear_ok = inner.explicit_check(&xs).is_ok();
     match inner.evaluate(&xs) {
         EvalOutcome::Ok { per_pose, .. } => {
             let obj = problem.aggregate.apply(&per_pose);
             json!({
                 "objective": obj,
                 "mass_kg": mass,
-                "feasible": obj.is_some() && mass <= problem.mass_max * (1.0 + 1e-12) && in_bounds && lin_ok,
+                "feasible": obj.is_some() && mass <= problem.mass_max * (1.0 + 1e-12) && in_bounds && lin_ok && clear_ok,
                 "f1_hz": per_pose,
                 "error": null,
                 "violation": violation,
+                "clearance_m": clearance,
                 "time_s": t.elapsed().as_secs_f64(),
             })
         }
         EvalOutcome::Failed { reason } => {
-            json!({"objective": null, "mass_kg": mass, "feasible": false, "f1_hz": [], "error": reason, "violation": violation, "time_s": t.elapsed().as_secs_f64()})
+            json!({"objective": null, "mass_kg": mass, "feasible": false, "f1_hz": [], "error": reason, "violation": violation, "clearance_m": clearance, "time_s": t.elapsed().as_secs_f64()})
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Builds the `seed-2015` frame of the 2-DoF RPM (docs/model.md Sect. 2) from a design and a pose.
 
+pub mod clearance;
 pub mod design;
+pub mod solids;
 
 use nalgebra::Vector3;
 

@@ -38,6 +38,9 @@ pub const SCREENED_PREFIX: &str = "screened: ";
 pub const MASS_RTOL: f64 = 1e-12;
 /// Tolerance on linear constraints: `a'x <= b + LINEAR_TOL * (1 + |b|)`.
 pub const LINEAR_TOL: f64 = 1e-10;
+/// Tolerance on the rows of explicit constraints: `g(x) >= -EXPLICIT_TOL` (for kedopt's
+/// clearance, in metres: a nanometre).
+pub const EXPLICIT_TOL: f64 = 1e-9;
 
 /// One design in the history.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -256,17 +259,27 @@ impl<'a> Evaluator<'a> {
         m.is_finite() && m <= self.mass_max + MASS_RTOL * self.mass_max.abs()
     }
 
-    /// Cheap screening: bounds, geometry, mass, linear constraints. Err = infeasible.
+    /// Cheap screening: bounds, geometry, mass, linear constraints, and the exact test of
+    /// the explicit constraints ([`Problem::explicit_check`]). Err = infeasible.
     pub fn screen(&self, x: &[f64]) -> Result<(), String> {
         self.screen_hard(x)?;
-        match self.violation(x) {
+        match self.exact_violation(x) {
             Some(v) => Err(v),
             None => Ok(()),
         }
     }
 
-    /// The explicit constraints a probe may break (mass cap, linear constraints): `None`
-    /// when all hold, else which one fails and by how much.
+    /// [`Evaluator::violation`], then the exact test of the explicit constraints over their
+    /// whole set: what decides a record's feasibility.
+    pub fn exact_violation(&self, x: &[f64]) -> Option<String> {
+        self.violation(x)
+            .or_else(|| self.problem.explicit_check(x).err())
+    }
+
+    /// The explicit constraints a probe may break (mass cap, linear constraints, the rows
+    /// of the explicit constraints the problem models, [`Problem::explicit_rows`]): `None`
+    /// when all hold, else which one fails and by how much. Cheap: solvers call it in their
+    /// inner loops; [`Evaluator::exact_violation`] adds the exact test.
     pub fn violation(&self, x: &[f64]) -> Option<String> {
         let m = self.problem.mass(x);
         if !self.mass_ok(m) {
@@ -281,6 +294,14 @@ impl<'a> Evaluator<'a> {
                 ));
             }
         }
+        if let Some(r) = self
+            .problem
+            .explicit_rows(x)
+            .iter()
+            .find(|r| !(r.value >= -EXPLICIT_TOL))
+        {
+            return Some(format!("explicit constraint violated: {} < 0", r.value));
+        }
         None
     }
 
@@ -289,7 +310,7 @@ impl<'a> Evaluator<'a> {
     /// evaluated or failed are returned unchanged.
     pub fn judge(&self, mut r: Record) -> Record {
         if r.was_evaluated() && r.error.is_none() && r.objective.is_some() {
-            r.violation = self.violation(&r.x);
+            r.violation = self.exact_violation(&r.x);
             r.feasible = r.violation.is_none();
         }
         r
@@ -335,6 +356,7 @@ impl<'a> Evaluator<'a> {
     fn insert_saved(&mut self, r: Record) -> usize {
         if r.was_evaluated() {
             self.evaluations += 1;
+            self.problem.learn(&r.x);
         }
         self.next_id = self.next_id.max(r.id + 1);
         let i = self.history.len();
@@ -540,7 +562,7 @@ impl<'a> Evaluator<'a> {
             },
             EvalOutcome::Failed { reason } => (None, vec![], vec![], Some(reason)),
         };
-        let violation = objective.and_then(|_| self.violation(x));
+        let violation = objective.and_then(|_| self.exact_violation(x));
         Record {
             id: 0,
             solver: solver.to_string(),
@@ -557,6 +579,9 @@ impl<'a> Evaluator<'a> {
     }
 
     fn push(&mut self, mut rec: Record) -> usize {
+        if rec.was_evaluated() {
+            self.problem.learn(&rec.x);
+        }
         rec.id = self.next_id;
         self.next_id += 1;
         let i = self.history.len();

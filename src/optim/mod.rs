@@ -16,7 +16,7 @@ pub mod tr_diagonal;
 pub mod trust_region;
 
 pub use evaluator::{Evaluator, Record};
-pub use problem::{Aggregate, EvalOutcome, LinearConstraint, Problem};
+pub use problem::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
 pub use solver::{Solver, SolverOutcome, Status};
 
 /// Cross-solver tests: determinism across thread counts, resume, failures, benchmark.

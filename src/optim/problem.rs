@@ -12,6 +12,14 @@ pub struct LinearConstraint {
     pub b: f64,
 }
 
+/// One row of an explicit nonlinear constraint `value >= 0` at a point, with its gradient
+/// (physical variables).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExplicitRow {
+    pub value: f64,
+    pub gradient: Vec<f64>,
+}
+
 /// How per-pose values become the objective F (to be maximised).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Aggregate {
@@ -126,6 +134,24 @@ pub trait Problem: Sync {
     fn geometry_ok(&self, _x: &[f64]) -> Result<(), String> {
         Ok(())
     }
+    /// Explicit nonlinear constraints beyond the mass, cheap and exact like it, as rows
+    /// `g(x) >= 0` with gradients that solvers linearise (the trust region puts them into its
+    /// QPs and its restoration). A semi-infinite constraint (kedopt's clearance over the
+    /// continuous workspace) gives its rows at the conditions it has learnt to be critical
+    /// ([`Problem::learn`]); rows far from active may be left out. Default: none.
+    fn explicit_rows(&self, _x: &[f64]) -> Vec<ExplicitRow> {
+        vec![]
+    }
+    /// The exact test of the explicit constraints over their whole set (for a clearance: the
+    /// whole workspace): `Err` says which is broken and by how much. Probes may break it;
+    /// a design that does is infeasible. Default: always met.
+    fn explicit_check(&self, _x: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+    /// Called once for every design that enters an evaluator's history, in history order
+    /// (fresh or replayed, so a resumed run learns what the first session learnt): a
+    /// semi-infinite constraint adds the design's critical conditions to its rows here.
+    fn learn(&self, _x: &[f64]) {}
     /// The expensive black box: f1 at every workspace pose (Hz). Thread-safe; called from
     /// rayon workers.
     fn evaluate(&self, x: &[f64]) -> EvalOutcome;

@@ -76,6 +76,116 @@ pub fn off_grid_markers(
     out
 }
 
+/// The clearance section of a report: for each `(title, file prefix, design)`, the least
+/// clearance, the rule pairs closest to touching, the artifact pairs, and a map of the least
+/// clearance over the workspace (docs/model.md Sect. 7).
+pub fn clearance_section(
+    out: &mut Vec<Output>,
+    designs: &[(&str, &str, &crate::results::DesignReport)],
+) -> Result<String, RenderError> {
+    let mut md = String::from("\n## Clearance of the members over the workspace\n");
+    for (title, file, d) in designs {
+        if let Some(c) = &d.clearance {
+            md.push_str(&format!("\n### {title}\n\n"));
+            md.push_str(&clearance_design_md(out, title, file, c, &d.map)?);
+        }
+    }
+    Ok(md)
+}
+
+/// One design's clearance: the summary, the closest rule pairs, the artifacts, the map.
+pub fn clearance_design_md(
+    out: &mut Vec<Output>,
+    title: &str,
+    file: &str,
+    c: &crate::results::ClearanceReport,
+    map: &MapData,
+) -> Result<String, RenderError> {
+    let mut md = String::new();
+    let pose = |p: &crate::results::PoseAt| {
+        format!(
+            "theta1 = {:.2} deg, theta2 = {:.2} deg (tilt {:.2} deg)",
+            p.theta1_deg, p.theta2_deg, p.tilt_deg
+        )
+    };
+    let ok = c.least.clearance_m >= c.min_clearance_m;
+    md.push_str(&format!(
+        "Least clearance over the continuous workspace: **{:.3} mm**, {} at {} ({} `min_clearance_m` = {:.3} mm). \
+         Members are the boxes of their sections between their nodes; pairs joined at a joint are not checked, \
+         and the pairs that overlap even for Table 1 are listed below, not constrained (docs/model.md Sect. 7).\n\n",
+        c.least.clearance_m * 1e3,
+        c.least.pair,
+        pose(&c.least.pose),
+        if ok { "keeps" } else { "**breaks**" },
+        c.min_clearance_m * 1e3
+    ));
+    let row = |r: &crate::results::ClearanceRow| {
+        vec![
+            r.pair.clone(),
+            format!("{:.3}", r.clearance_m * 1e3),
+            format!("{:.2}", r.pose.theta1_deg),
+            format!("{:.2}", r.pose.theta2_deg),
+        ]
+    };
+    let hdr = [
+        "pair",
+        "least clearance [mm]",
+        "theta1 [deg]",
+        "theta2 [deg]",
+    ];
+    let shown: Vec<Vec<String>> = c.rules.iter().take(12).map(row).collect();
+    md.push_str(&format!(
+        "The {} of {} rule pairs closest to touching:\n\n",
+        shown.len(),
+        c.rules.len()
+    ));
+    md.push_str(&md_table(&hdr, &shown));
+    if !c.artifacts.is_empty() {
+        md.push_str("\nArtifact pairs (overlap for Table 1 too; reported, not constrained):\n\n");
+        let a: Vec<Vec<String>> = c.artifacts.iter().map(row).collect();
+        md.push_str(&md_table(&hdr, &a));
+    }
+    if c.map_m.len() == map.points.len() && !map.points.is_empty() {
+        let nx = map.x_axis.len();
+        let mut values = vec![None; nx * map.y_axis.len()];
+        for (p, v) in map.points.iter().zip(&c.map_m) {
+            values[p.j * nx + p.i] = Some(v * 1e3);
+        }
+        let (x, y) = map_xy(
+            map,
+            c.least.pose.wx,
+            c.least.pose.wy,
+            c.least.pose.theta1_deg,
+            c.least.pose.theta2_deg,
+        );
+        let h = Heatmap {
+            title: format!("{title}: least clearance of the members over the workspace"),
+            x_label: map.x_label.clone(),
+            y_label: map.y_label.clone(),
+            colour_label: "least clearance [mm]".into(),
+            xs: map.x_axis.clone(),
+            ys: map.y_axis.clone(),
+            values,
+            range: None,
+            markers: vec![Marker::new(
+                x,
+                y,
+                format!("workspace least: {:.2} mm", c.least.clearance_m * 1e3),
+            )],
+        };
+        let name = format!("{file}_clearance_map");
+        push_figure(
+            out,
+            &name,
+            plots::heatmap(&h).map_err(|e| RenderError::plot(&name, e))?,
+        );
+        md.push_str(&format!(
+            "\n![{title}: least clearance over the workspace]({name}.png)\n\nEach cell: the least clearance over the rule pairs at that grid pose; the marker, the least over the continuous workspace.\n"
+        ));
+    }
+    Ok(md)
+}
+
 /// The heat map of mode `k` (0-based) over the workspace, worst f1 pose marked.
 pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64)>) -> Heatmap {
     let mut markers = Vec::new();
@@ -279,6 +389,16 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
         ));
     }
     md.push_str(&super::fidelity::paper_trust_md(r));
+    if let Some(c) = &r.clearance {
+        md.push_str("\n## Clearance of the members over the workspace\n\n");
+        md.push_str(&clearance_design_md(
+            &mut out,
+            "Table 1 design",
+            "table1",
+            c,
+            &r.map,
+        )?);
+    }
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
     let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
@@ -502,6 +622,13 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         ("Optimum", &r.optimum),
         ("Study design", &r.baseline),
     ]));
+    md.push_str(&clearance_section(
+        &mut out,
+        &[
+            ("Optimum", "optimum", &r.optimum),
+            ("Study design", "baseline", &r.baseline),
+        ],
+    )?);
     if let Some(rf) = &r.refinement {
         md.push_str(
             "
@@ -754,6 +881,7 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         "mass [kg]".into(),
         "F [Hz] (grid)".into(),
         "F [Hz] (certified, continuous workspace)".into(),
+        "least clearance [mm]".into(),
         "status".into(),
         "evals".into(),
     ];
@@ -770,6 +898,8 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
                 format!("{:.3}", p.mass_kg),
                 format!("{:.3}", p.objective_hz),
                 p.certified_hz.map_or("-".into(), |c| format!("{c:.3}")),
+                p.clearance_m
+                    .map_or("-".into(), |c| format!("{:.3}", c * 1e3)),
                 p.status.to_string(),
                 p.evaluations.to_string(),
             ];
@@ -863,6 +993,13 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         ("Chosen optimum", c),
         ("Table 1 design", b),
     ]));
+    md.push_str(&clearance_section(
+        &mut out,
+        &[
+            ("Chosen optimum", "chosen", c),
+            ("Table 1 design", "baseline", b),
+        ],
+    )?);
     md.push_str("\nEvery evaluation is in `history.csv` (column `run` = cap index); `results.json` holds everything shown here.\n");
     out.insert(0, ("report.md".into(), md.into_bytes()));
     out.insert(1, ("results.json".into(), json_bytes(r)?));

@@ -84,3 +84,30 @@ pub struct BeamComparison {
     pub mesh: usize,
     pub rows: Vec<BeamRow>,
 }
+
+/// One pair of members' least clearance over the continuous workspace, and where.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClearanceRow {
+    /// "member / member" (docs/model.md Sect. 7).
+    pub pair: String,
+    /// Least signed clearance [m] (negative: they overlap by that depth).
+    pub clearance_m: f64,
+    pub pose: PoseAt,
+}
+
+/// The members' clearance of one design over the continuous workspace (docs/model.md
+/// Sect. 7): every rule pair refined from a dense sweep, the least of them, the artifact pairs
+/// (reported, never constrained) and the least clearance at every map pose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClearanceReport {
+    /// The study's `min_clearance_m` [m].
+    pub min_clearance_m: f64,
+    /// The least clearance over the rule pairs [m], its pair and pose.
+    pub least: ClearanceRow,
+    /// Every rule pair, least first.
+    pub rules: Vec<ClearanceRow>,
+    /// The pairs that overlap even for Table 1, least first.
+    pub artifacts: Vec<ClearanceRow>,
+    /// The least clearance over the rule pairs at every map pose [m], in the map's order.
+    pub map_m: Vec<f64>,
+}

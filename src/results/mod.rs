@@ -12,7 +12,8 @@ pub mod solvers;
 
 pub use constraints::{CheckTolerances, ConstraintRow, Tolerance};
 pub use fidelity::{
-    BeamComparison, BeamRow, CertifiedMinimum, PoseAt, SlendernessRow, STUBBY_SLENDERNESS,
+    BeamComparison, BeamRow, CertifiedMinimum, ClearanceReport, ClearanceRow, PoseAt,
+    SlendernessRow, STUBBY_SLENDERNESS,
 };
 pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
 pub use paper::{MeshRow, PaperResults};
@@ -139,6 +140,9 @@ pub struct DesignReport {
     /// The minimum of f1 refined over the continuous workspace.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certified: Option<CertifiedMinimum>,
+    /// The members' clearance over the continuous workspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<ClearanceReport>,
 }
 
 /// Serde for an `f64` that may be NaN or infinite (no feasible design, an empty median):

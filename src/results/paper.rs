@@ -33,6 +33,9 @@ pub struct PaperResults {
     /// The minimum of f1 refined over the continuous workspace.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certified: Option<CertifiedMinimum>,
+    /// The members' clearance over the continuous workspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance: Option<super::ClearanceReport>,
     /// Home-pose frequencies by Euler-Bernoulli and Timoshenko beams, side by side.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beam_comparison: Option<BeamComparison>,

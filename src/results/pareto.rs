@@ -21,6 +21,9 @@ pub struct FrontPoint {
     /// only; the certified minimum, docs/fidelity.md), never above `objective_hz`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub certified_hz: Option<f64>,
+    /// The least clearance of this design's rule pairs over the continuous workspace [m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -20,6 +20,7 @@
 use crate::analysis::{init_threads, model_frequencies_on, AnalysisError, FastModel, WARM_CHAIN};
 use crate::exec::Executor;
 use crate::kinematics::workspace::Sample;
+use crate::kinematics::workspace::Space;
 use crate::kinematics::{Pose, Workspace};
 use crate::mechanism::{Design, ModelSpec};
 use crate::results::{CertifiedMinimum, PoseAt};
@@ -35,122 +36,6 @@ pub const BOUNDARY_STARTS: usize = 2;
 pub const SHRINKS: u32 = 12;
 /// Moves at one step length at most (a bound on the cost; never reached in practice).
 const MOVES: usize = 50;
-
-/// The workspace in its search coordinates.
-#[derive(Clone, Copy)]
-enum Space {
-    /// `(w_x, w_y)` in the disk of radius `s = sin(tilt_max)`.
-    Disk { s: f64, n: usize },
-    /// `(theta1, theta2)` in the box.
-    Rect {
-        lo: [f64; 2],
-        hi: [f64; 2],
-        n: [usize; 2],
-    },
-}
-
-impl Space {
-    fn of(ws: &Workspace) -> Space {
-        match *ws {
-            Workspace::Cone { tilt_max, n } => Space::Disk {
-                s: tilt_max.sin(),
-                n,
-            },
-            Workspace::Box {
-                theta1,
-                theta2,
-                n1,
-                n2,
-            } => Space::Rect {
-                lo: [theta1.0, theta2.0],
-                hi: [theta1.1, theta2.1],
-                n: [n1, n2],
-            },
-        }
-    }
-
-    fn project(&self, u: [f64; 2]) -> [f64; 2] {
-        match *self {
-            Space::Disk { s, .. } => {
-                let r = u[0].hypot(u[1]);
-                if r > s {
-                    [u[0] * s / r, u[1] * s / r]
-                } else {
-                    u
-                }
-            }
-            Space::Rect { lo, hi, .. } => [u[0].clamp(lo[0], hi[0]), u[1].clamp(lo[1], hi[1])],
-        }
-    }
-
-    fn pose(&self, u: [f64; 2]) -> Pose {
-        match self {
-            Space::Disk { .. } => Pose::from_axis(u[0], u[1]).expect("inside the disk"),
-            Space::Rect { .. } => Pose::new(u[0], u[1]),
-        }
-    }
-
-    fn coords(&self, s: &Sample) -> [f64; 2] {
-        match self {
-            Space::Disk { .. } => [s.wx, s.wy],
-            Space::Rect { .. } => [s.pose.theta1, s.pose.theta2],
-        }
-    }
-
-    /// The boundary point at `t` (periodic with period 1).
-    fn boundary(&self, t: f64) -> [f64; 2] {
-        let t = t.rem_euclid(1.0);
-        match *self {
-            Space::Disk { s, .. } => {
-                let phi = std::f64::consts::TAU * t;
-                [s * phi.cos(), s * phi.sin()]
-            }
-            Space::Rect { lo, hi, .. } => {
-                // Counter-clockwise from (lo, lo), a quarter of t per side.
-                let q = 4.0 * t;
-                let side = (q.floor() as usize).min(3);
-                let a = q - side as f64;
-                let lerp = |k: usize, a: f64| lo[k] + (hi[k] - lo[k]) * a;
-                match side {
-                    0 => [lerp(0, a), lo[1]],
-                    1 => [hi[0], lerp(1, a)],
-                    2 => [lerp(0, 1.0 - a), hi[1]],
-                    _ => [lo[0], lerp(1, 1.0 - a)],
-                }
-            }
-        }
-    }
-
-    fn on_boundary(&self, u: [f64; 2]) -> bool {
-        match *self {
-            Space::Disk { s, .. } => u[0].hypot(u[1]) >= s * (1.0 - 1e-9),
-            Space::Rect { lo, hi, .. } => (0..2).any(|k| {
-                let tol = 1e-9 * (hi[k] - lo[k]).abs().max(1e-12);
-                (u[k] - lo[k]).abs() <= tol || (u[k] - hi[k]).abs() <= tol
-            }),
-        }
-    }
-
-    /// The first compass step: half the grid spacing along each coordinate.
-    fn step(&self) -> [f64; 2] {
-        let sp = |lo: f64, hi: f64, n: usize| {
-            if n > 1 {
-                (hi - lo) / (n - 1) as f64
-            } else {
-                (hi - lo) / 2.0
-            }
-        };
-        match *self {
-            Space::Disk { s, n } => {
-                let h = 0.5 * sp(-s, s, n);
-                [h, h]
-            }
-            Space::Rect { lo, hi, n } => {
-                [0.5 * sp(lo[0], hi[0], n[0]), 0.5 * sp(lo[1], hi[1], n[1])]
-            }
-        }
-    }
-}
 
 pub(crate) fn pose_at(p: Pose) -> PoseAt {
     let w = p.w();
@@ -318,11 +203,7 @@ pub fn certify_worst(
         search.interior(space.coords(&samples[g]), grid_f1[g])?;
     }
     for p in extra {
-        let w = p.w();
-        let u = match space {
-            Space::Disk { .. } => [w.x, w.y],
-            Space::Rect { .. } => [p.theta1, p.theta2],
-        };
+        let u = space.coords_of(p);
         let f = search.f1(u)?;
         search.interior(u, f)?;
     }

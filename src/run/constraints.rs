@@ -183,8 +183,19 @@ pub fn violations(study: &Study, problem: &KedProblem, cap: f64, d: &Design) -> 
             });
         }
     }
-    if let Err(e) = d.check_geometry() {
-        out.push(format!("impossible geometry: {e}"));
+    match d.check_geometry() {
+        // the error names itself: "impossible geometry: ..."
+        Err(e) => out.push(e.to_string()),
+        Ok(()) => {
+            let x: Vec<f64> = problem
+                .keys
+                .iter()
+                .map(|k| d.get(k).unwrap_or(f64::NAN))
+                .collect();
+            if let Err(e) = problem.clearance.check(&x, d) {
+                out.push(e);
+            }
+        }
     }
     out
 }

@@ -11,7 +11,8 @@ use crate::ked::KedProblem;
 use crate::kinematics::{Pose, Workspace};
 use crate::mechanism::{Design, VARIABLES};
 use crate::results::{
-    CertifiedMinimum, DesignReport, MapData, MapPoint, Masses, ModeInfo, ShapeData, SlendernessRow,
+    CertifiedMinimum, ClearanceReport, ClearanceRow, DesignReport, MapData, MapPoint, Masses,
+    ModeInfo, ShapeData, SlendernessRow,
 };
 use crate::study::Study;
 
@@ -62,6 +63,54 @@ pub fn certified(
         exec,
     )
     .map(|(c, _)| c)
+}
+
+/// The clearance of `design`'s members over the study's continuous workspace, with the
+/// least clearance at every map pose (docs/model.md Sect. 7).
+pub fn clearance_report(design: &Design, study: &Study, map: &MapData) -> Option<ClearanceReport> {
+    use crate::mechanism::clearance::ClearanceSearch;
+    use crate::mechanism::solids::{artifact_pairs, pair_name, Solids};
+    design.check_geometry().ok()?;
+    let row = |p: &crate::mechanism::clearance::PairMinimum| ClearanceRow {
+        pair: pair_name(p.pair),
+        clearance_m: p.clearance,
+        pose: super::certify::pose_at(p.pose),
+    };
+    let sort = |mut v: Vec<crate::mechanism::clearance::PairMinimum>| {
+        v.sort_by(|a, b| a.clearance.total_cmp(&b.clearance));
+        v
+    };
+    let search = ClearanceSearch::new(&study.workspace);
+    let rules = sort(search.all_pairs(design));
+    let artifacts =
+        sort(ClearanceSearch::for_pairs(&study.workspace, artifact_pairs()).all_pairs(design));
+    let solids = Solids::new(design);
+    let map_m = map
+        .points
+        .iter()
+        .map(|p| {
+            search
+                .least_at(
+                    &solids,
+                    crate::kinematics::Pose::new(
+                        p.theta1_deg.to_radians(),
+                        p.theta2_deg.to_radians(),
+                    ),
+                )
+                .0
+        })
+        .collect();
+    Some(ClearanceReport {
+        min_clearance_m: study
+            .file
+            .optimise
+            .as_ref()
+            .map_or(0.0, |o| o.min_clearance_m),
+        least: row(rules.first()?),
+        rules: rules.iter().map(row).collect(),
+        artifacts: artifacts.iter().map(row).collect(),
+        map_m,
+    })
 }
 
 /// Every design value by its study key.
@@ -183,6 +232,7 @@ pub fn design_report(
     let objective_hz = problem.aggregate.apply(&f1_hz).unwrap_or(f64::NAN);
     let extra = &problem.poses[study.samples.len().min(problem.poses.len())..];
     let certified = certified(d, study, &s.map, extra, &problem.executor)?;
+    let clearance = clearance_report(d, study, &s.map);
     Ok(DesignReport {
         design: design_map(d),
         objective_hz,
@@ -193,5 +243,6 @@ pub fn design_report(
         mode_shapes: s.shapes,
         slenderness: slenderness(d),
         certified: Some(certified),
+        clearance,
     })
 }

@@ -34,6 +34,7 @@ pub fn run(study: &Study, exec: &Executor) -> Result<PaperResults, RunError> {
         certified(&design, study, &s.map, &[], exec).map_err(RunError::analysis(what))?;
     let beam_comparison = beam_comparison(&design, study, nev).map_err(RunError::analysis(what))?;
     let slenderness = slenderness(&design);
+    let clearance = super::design::clearance_report(&design, study, &s.map);
     Ok(PaperResults {
         kind: "paper".into(),
         provenance: provenance(study),
@@ -46,6 +47,7 @@ pub fn run(study: &Study, exec: &Executor) -> Result<PaperResults, RunError> {
         mesh_convergence,
         slenderness,
         certified: Some(certified),
+        clearance,
         beam_comparison: Some(beam_comparison),
     })
 }

@@ -76,6 +76,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
             status: out.outcome.status,
             evaluations: own.iter().filter(|r| r.was_evaluated()).count(),
             certified_hz: None,
+            clearance_m: None,
         });
         if let Some(b) = &out.outcome.best {
             start = b.x.clone();
@@ -112,6 +113,16 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
                 .map_err(RunError::analysis("a front point cannot be certified"))?;
             p.certified_hz = Some(c.certified_hz);
         }
+    }
+    // Every front point's least clearance over the continuous workspace, every rule pair
+    // refined (as the reports' clearance tables are).
+    for p in front.iter_mut() {
+        let x: Vec<f64> = names.iter().map(|n| p.design[n]).collect();
+        let d = base_problem.design(&x);
+        p.clearance_m = d.check_geometry().ok().and_then(|_| {
+            crate::mechanism::clearance::least(&base_problem.clearance.search.all_pairs(&d))
+                .map(|m| m.clearance)
+        });
     }
     let evaluated = || {
         all.iter()
@@ -214,6 +225,7 @@ mod tests {
             status: Status::Converged,
             evaluations: 0,
             certified_hz: None,
+            clearance_m: None,
         }
     }
 

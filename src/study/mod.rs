@@ -288,6 +288,10 @@ pub struct OptimiseSpec {
     /// (`KedProblem::geometric_constraints`); absent: no such constraint.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_slenderness: Option<f64>,
+    /// Least clearance every pair of members that the Table 1 design keeps clear must keep
+    /// over the continuous workspace [m] (docs/model.md Sect. 7); 0 = no interference.
+    #[serde(default)]
+    pub min_clearance_m: f64,
     /// Also optimise with `min_slenderness` set to this value (from the same start, with the
     /// same budget) and compare the two optima in the report; absent: no comparison.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -1037,6 +1041,12 @@ fn validate_optimise(f: &StudyFile, o: &OptimiseSpec, err: &mut dyn FnMut(&str, 
                 );
             }
         }
+    }
+    if !(o.min_clearance_m.is_finite() && o.min_clearance_m >= 0.0 && o.min_clearance_m <= 0.05) {
+        err(
+            "optimise.min_clearance_m",
+            format!("min_clearance_m = {} must lie in [0, 0.05] m (negative would allow members to interpenetrate; the key is in metres, not mm)", o.min_clearance_m),
+        );
     }
     if let Some(s) = o.min_slenderness {
         if !(s.is_finite() && s > 0.0 && s <= 100.0) {

@@ -3,15 +3,16 @@
 them into it.
 
 usage: tools/peers/compare.py REPORT_DIR [--budget N] [--solvers cobyqa cobyla nomad]
-                              [--driver ../shared/tools/peer_dfo.py] [--python PY]
+                              [--driver tools/peers/peer_dfo.py] [--python PY]
                               [--kedopt target/release/kedopt]
 
 REPORT_DIR is the output of `kedopt run` on a solvers study (e.g. reports/solvers): it holds
 results.json and starts/seed-N.toml, one optimise study per seed that starts where kedopt's
-runs of that seed start. For every seed and solver this runs the driver (`peer_dfo.py`, which
-drives `kedopt eval` as a black box: scaled variables, mass as a black-box constraint), writes
+runs of that seed start. For every seed and solver this runs the driver (by default
+peer_dfo.py beside this script, which drives `kedopt eval` as a black box: scaled variables,
+the mass cap and, where kedopt reports one, the clearance as black-box constraints), writes
 REPORT_DIR/peers.json, and calls `kedopt report REPORT_DIR` to merge and re-render.
-The driver needs numpy scipy cobyqa nlopt PyNomadBBO; its header gives the install line.
+The driver needs numpy scipy cobyqa PyNomadBBO; its header gives the install line.
 """
 import argparse, glob, json, math, os, re, shlex, subprocess, sys
 
@@ -21,7 +22,7 @@ def main():
     ap.add_argument("dir")
     ap.add_argument("--budget", type=int, help="default: the solvers study's budget")
     ap.add_argument("--solvers", nargs="+", default=["cobyqa", "cobyla", "nomad"])
-    ap.add_argument("--driver", default="../shared/tools/peer_dfo.py")
+    ap.add_argument("--driver", default=os.path.join(os.path.dirname(__file__), "peer_dfo.py"))
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--kedopt", default="target/release/kedopt")
     a = ap.parse_args()

@@ -233,7 +233,17 @@ impl Feasible for UnitFeasible<'_> {
         self.lin
     }
 
-    /// Newton-type projection onto {mass <= cap, linear constraints} within the unit box:
+    fn explicit(&self, u: &[f64]) -> Vec<(f64, Vec<f64>)> {
+        self.ev
+            .problem()
+            .explicit_rows(&self.x(u))
+            .into_iter()
+            .map(|r| (r.value, self.sc.grad_to_unit(&r.gradient)))
+            .collect()
+    }
+
+    /// Newton-type projection onto {mass <= cap, linear constraints, explicit rows} within
+    /// the unit box:
     /// steps along the gradients of the violated constraints, components blocked by a bound
     /// left out. Exact: the result passes the evaluator's own test, else None.
     fn restore(&self, u: &[f64]) -> Option<Vec<f64>> {
@@ -275,6 +285,13 @@ impl Feasible for UnitFeasible<'_> {
                 let v: f64 = a.iter().zip(&u).map(|(x, y)| x * y).sum::<f64>() - b;
                 if v > 0.0 {
                     moved |= step_along(&mut u, a, v + 1e-12 * (1.0 + b.abs()));
+                }
+            }
+            for (g, grad) in self.explicit(&u) {
+                if g < 0.0 {
+                    // along +grad g: step_along descends its argument, so pass -grad
+                    let neg: Vec<f64> = grad.iter().map(|v| -v).collect();
+                    moved |= step_along(&mut u, &neg, -g + 1e-10);
                 }
             }
             if !moved {

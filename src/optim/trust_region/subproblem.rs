@@ -40,6 +40,11 @@ pub trait Feasible {
     fn mass_max(&self) -> f64;
     /// Linear constraints a'u <= b.
     fn linear(&self) -> &[(Vec<f64>, f64)];
+    /// The rows of the explicit nonlinear constraints `g(u) >= 0` at u: value and gradient
+    /// in unit variables (`Problem::explicit_rows`). Default: none.
+    fn explicit(&self, _u: &[f64]) -> Vec<(f64, Vec<f64>)> {
+        vec![]
+    }
     /// The nearest feasible point found by exact restoration (mass, linear constraints,
     /// bounds), or None.
     fn restore(&self, u: &[f64]) -> Option<Vec<f64>>;
@@ -249,6 +254,13 @@ pub fn solve(
             linear.push(QpLinear {
                 a: a.clone(),
                 b: (bb - au).max(0.0),
+            });
+        }
+        // g + grad' e >= 0, linearised like the mass
+        for (g, grad) in feas.explicit(&u) {
+            linear.push(QpLinear {
+                a: grad.iter().map(|v| -v).collect(),
+                b: g.max(0.0),
             });
         }
         let lo: Vec<f64> = u.iter().map(|v| -v).collect();

@@ -1,0 +1,524 @@
+//! Clearance of solid members: oriented boxes, their distance and their penetration depth.
+//! General geometry: knows nothing of the mechanism (`mechanism::solids` places its members).
+//!
+//! The signed distance of two boxes is their Euclidean distance where they are apart, and
+//! minus their penetration depth where they overlap (the shortest translation that separates
+//! them). Both are exact:
+//!
+//! - **Overlap** is decided by the separating-axis test on the 15 candidate axes of two boxes
+//!   (3 face normals each, 9 edge cross products; Gottschalk, Lin & Manocha, "OBBTree", 1996).
+//!   The penetration depth of two convex polyhedra is attained along a face normal of their
+//!   Minkowski difference, whose normals are exactly those 15 directions, so the least
+//!   overlap over them is the depth.
+//! - **Distance** of separated boxes: the closest pair of points lies on a vertex of one box
+//!   and anywhere on the other, or on two edges (a face-to-face or edge-to-face closest pair
+//!   is always also realised at an edge endpoint or an edge crossing). So the distance is the
+//!   least of the 16 vertex-to-box distances and the 144 edge-to-edge distances.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// An oriented box: centre, orthonormal axes (the columns of `axes`) and half extents along
+/// them [m].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obb {
+    pub centre: Vector3<f64>,
+    pub axes: Matrix3<f64>,
+    pub half: Vector3<f64>,
+}
+
+impl Obb {
+    /// The box of a prism of section `width x height` between `p1` and `p2`, its width along
+    /// `width_dir` (made normal to the axis), its height along `axis x width`.
+    pub fn prism(
+        p1: Vector3<f64>,
+        p2: Vector3<f64>,
+        width: f64,
+        height: f64,
+        width_dir: Vector3<f64>,
+    ) -> Self {
+        let along = p2 - p1;
+        let len = along.norm();
+        let e1 = along / len;
+        let w = (width_dir - e1 * e1.dot(&width_dir)).normalize();
+        let h = e1.cross(&w);
+        Obb {
+            centre: (p1 + p2) * 0.5,
+            axes: Matrix3::from_columns(&[e1, w, h]),
+            half: Vector3::new(0.5 * len, 0.5 * width, 0.5 * height),
+        }
+    }
+
+    /// The box moved rigidly: rotated by `r` about the origin, then shifted by `t`.
+    pub fn moved(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> Self {
+        Obb {
+            centre: r * self.centre + t,
+            axes: r * self.axes,
+            half: self.half,
+        }
+    }
+
+    /// Radius of the sphere about the centre that holds the box.
+    pub fn radius(&self) -> f64 {
+        self.half.norm()
+    }
+
+    fn vertices(&self) -> [Vector3<f64>; 8] {
+        let mut v = [Vector3::zeros(); 8];
+        for (k, p) in v.iter_mut().enumerate() {
+            let s = |b: usize| if k & (1 << b) != 0 { 1.0 } else { -1.0 };
+            *p = self.centre
+                + self.axes.column(0) * (s(0) * self.half[0])
+                + self.axes.column(1) * (s(1) * self.half[1])
+                + self.axes.column(2) * (s(2) * self.half[2]);
+        }
+        v
+    }
+
+    /// The 12 edges as (start, end).
+    fn edges(&self) -> [(Vector3<f64>, Vector3<f64>); 12] {
+        let v = self.vertices();
+        let mut e = [(Vector3::zeros(), Vector3::zeros()); 12];
+        let mut n = 0;
+        for k in 0..8usize {
+            for b in 0..3 {
+                if k & (1 << b) == 0 {
+                    e[n] = (v[k], v[k | (1 << b)]);
+                    n += 1;
+                }
+            }
+        }
+        e
+    }
+
+    /// Distance from a point to the box (0 inside).
+    pub fn point_distance(&self, p: &Vector3<f64>) -> f64 {
+        let d = p - self.centre;
+        let mut s = 0.0;
+        for k in 0..3 {
+            let t = self.axes.column(k).dot(&d).abs() - self.half[k];
+            if t > 0.0 {
+                s += t * t;
+            }
+        }
+        s.sqrt()
+    }
+}
+
+/// Distance between the segments p0-p1 and q0-q1 (Ericson, Real-Time Collision Detection,
+/// Sect. 5.1.9).
+pub fn segment_distance(
+    p0: &Vector3<f64>,
+    p1: &Vector3<f64>,
+    q0: &Vector3<f64>,
+    q1: &Vector3<f64>,
+) -> f64 {
+    let d1 = p1 - p0;
+    let d2 = q1 - q0;
+    let r = p0 - q0;
+    let a = d1.dot(&d1);
+    let e = d2.dot(&d2);
+    let f = d2.dot(&r);
+    let eps = 1e-300;
+    let (s, t) = if a <= eps && e <= eps {
+        (0.0, 0.0)
+    } else if a <= eps {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= eps {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > 1e-14 * a * e {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+}
+
+/// The separating-axis test: the least overlap of the boxes' projections over the 15
+/// candidate axes (negative: a separating axis exists, and minus the largest gap is a lower
+/// bound of the distance), with that axis (unit, from a towards b).
+#[cfg(test)]
+fn least_overlap(a: &Obb, b: &Obb) -> f64 {
+    least_overlap_axis(a, b).0
+}
+
+fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, Option<(usize, usize)>) {
+    // In a's frame (Gottschalk et al.): r[i][j] = a_i . b_j, t the centres' offset. Each
+    // axis's overlap is a few products of these; the cross axes are normalised by
+    // |a_i x b_j| = sqrt(1 - r_ij^2).
+    let tw = b.centre - a.centre;
+    let ac = [a.axes.column(0), a.axes.column(1), a.axes.column(2)];
+    let bc = [b.axes.column(0), b.axes.column(1), b.axes.column(2)];
+    let mut r = [[0.0; 3]; 3];
+    let mut ar = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i][j] = ac[i].dot(&bc[j]);
+            ar[i][j] = r[i][j].abs();
+        }
+    }
+    let t = [ac[0].dot(&tw), ac[1].dot(&tw), ac[2].dot(&tw)];
+    let (ha, hb) = (a.half, b.half);
+    // best: (overlap, which axis: 0..3 a's, 3..6 b's, 6.. cross i*3+j, sign of t along it)
+    let mut best = (f64::INFINITY, 0usize, 1.0f64);
+    for i in 0..3 {
+        let rb = hb[0] * ar[i][0] + hb[1] * ar[i][1] + hb[2] * ar[i][2];
+        let o = ha[i] + rb - t[i].abs();
+        if o < best.0 {
+            best = (o, i, t[i].signum());
+        }
+    }
+    for j in 0..3 {
+        let ra = ha[0] * ar[0][j] + ha[1] * ar[1][j] + ha[2] * ar[2][j];
+        let tj = t[0] * r[0][j] + t[1] * r[1][j] + t[2] * r[2][j];
+        let o = ra + hb[j] - tj.abs();
+        if o < best.0 {
+            best = (o, 3 + j, tj.signum());
+        }
+    }
+    for i in 0..3 {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        for j in 0..3 {
+            let len = (1.0 - r[i][j] * r[i][j]).max(0.0).sqrt();
+            if len < 1e-9 {
+                continue; // parallel edges: the face normals already cover this direction
+            }
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            let ra = ha[i1] * ar[i2][j] + ha[i2] * ar[i1][j];
+            let rb = hb[j1] * ar[i][j2] + hb[j2] * ar[i][j1];
+            let tl = t[i2] * r[i1][j] - t[i1] * r[i2][j];
+            let o = (ra + rb - tl.abs()) / len;
+            if o < best.0 {
+                best = (o, 6 + 3 * i + j, tl.signum());
+            }
+        }
+    }
+    let (o, k, _) = best;
+    let n = match k {
+        0..=2 => ac[k].into_owned(),
+        3..=5 => bc[k - 3].into_owned(),
+        _ => ac[(k - 6) / 3].cross(&bc[(k - 6) % 3]).normalize(),
+    };
+    // orient from a towards b
+    let n = if n.dot(&tw) < 0.0 { -n } else { n };
+    let edges = (k >= 6).then(|| ((k - 6) / 3, (k - 6) % 3));
+    (o, n, edges)
+}
+
+/// The sign the support vertex along `n` takes on axis `k` (as [`Obb::support`] chose it).
+fn sa_sign(o: &Obb, k: usize, n: &Vector3<f64>) -> f64 {
+    if o.axes.column(k).dot(n) >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
+}
+
+impl Obb {
+    /// The vertex farthest along `n`.
+    fn support(&self, n: &Vector3<f64>) -> Vector3<f64> {
+        let mut v = self.centre;
+        for k in 0..3 {
+            let ax = self.axes.column(k);
+            let s = if ax.dot(n) >= 0.0 { 1.0 } else { -1.0 };
+            v += ax * (s * self.half[k]);
+        }
+        v
+    }
+}
+
+/// Signed distance of two boxes [m]: their distance where they are apart, minus their
+/// penetration depth where they overlap (see the module documentation; exact in both cases).
+pub fn signed_distance(a: &Obb, b: &Obb) -> f64 {
+    signed_distance_below(a, b, f64::INFINITY).expect("below infinity")
+}
+
+/// [`signed_distance`] if it is below `cut`, else `None`, found cheaply where it is not: the
+/// bounding spheres, then the separating-axis gap, bound the distance from below.
+pub fn signed_distance_below(a: &Obb, b: &Obb, cut: f64) -> Option<f64> {
+    if sphere_bound(a, b) >= cut {
+        return None;
+    }
+    let (overlap, n, edges) = least_overlap_axis(a, b);
+    if overlap >= 0.0 {
+        return (-overlap < cut).then_some(-overlap);
+    }
+    let gap = -overlap;
+    if gap >= cut {
+        return None;
+    }
+    // Any pair of points bounds the distance from above and the gap from below: where the
+    // support vertex of one box along the separating axis lies over the other's face, the
+    // two meet and that is the distance (the common face-to-vertex case, without the
+    // 160 feature pairs).
+    let (sa, sb) = (a.support(&n), b.support(&-n));
+    let mut quick = b.point_distance(&sa).min(a.point_distance(&sb));
+    if let Some((i, j)) = edges {
+        // an edge-to-edge axis: the support edges along a_i and b_j
+        let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
+        let (ca, cb) = (sa - ea * sa_sign(a, i, &n), sb - eb * sa_sign(b, j, &-n));
+        quick = quick.min(segment_distance(
+            &(ca - ea),
+            &(ca + ea),
+            &(cb - eb),
+            &(cb + eb),
+        ));
+    }
+    let d = if quick <= gap * (1.0 + 1e-12) + 1e-15 {
+        quick
+    } else {
+        separated_distance(a, b)
+    };
+    (d < cut).then_some(d)
+}
+
+/// The distance of two boxes known to be apart: vertex to box, edge to edge.
+fn separated_distance(a: &Obb, b: &Obb) -> f64 {
+    let mut d = f64::INFINITY;
+    for v in a.vertices() {
+        d = d.min(b.point_distance(&v));
+    }
+    for v in b.vertices() {
+        d = d.min(a.point_distance(&v));
+    }
+    let eb = b.edges();
+    for (p0, p1) in a.edges() {
+        let (pm, pr) = ((p0 + p1) * 0.5, 0.5 * (p1 - p0).norm());
+        for (q0, q1) in &eb {
+            // the segments' bounding spheres cannot beat the best so far: skip
+            if ((q0 + q1) * 0.5 - pm).norm() - pr - 0.5 * (q1 - q0).norm() >= d {
+                continue;
+            }
+            d = d.min(segment_distance(&p0, &p1, q0, q1));
+        }
+    }
+    d
+}
+
+/// A lower bound of [`signed_distance`] from the bounding spheres (cheap culling).
+pub fn sphere_bound(a: &Obb, b: &Obb) -> f64 {
+    (a.centre - b.centre).norm() - a.radius() - b.radius()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Rotation3;
+
+    fn cube(c: [f64; 3], half: f64) -> Obb {
+        Obb {
+            centre: Vector3::from(c),
+            axes: Matrix3::identity(),
+            half: Vector3::repeat(half),
+        }
+    }
+
+    /// Parallel faces: unit cubes (half 0.5) 3 apart centre to centre are 2 apart; 0.8
+    /// apart they overlap by 0.2 (closed form).
+    #[test]
+    fn parallel_faces_distance_and_depth() {
+        let a = cube([0.0; 3], 0.5);
+        assert!((signed_distance(&a, &cube([3.0, 0.0, 0.0], 0.5)) - 2.0).abs() < 1e-14);
+        assert!((signed_distance(&a, &cube([0.8, 0.0, 0.0], 0.5)) + 0.2).abs() < 1e-14);
+        // offset sideways but still face to face: the gap is the same
+        assert!((signed_distance(&a, &cube([3.0, 0.3, -0.2], 0.5)) - 2.0).abs() < 1e-14);
+    }
+
+    /// Vertex against vertex along the diagonal: cubes at (2, 2, 2) apart have the gap
+    /// sqrt(3) (2 - 1) = sqrt(3), which no single face normal shows (the SAT bound is 1).
+    #[test]
+    fn corner_to_corner_is_the_euclidean_distance() {
+        let a = cube([0.0; 3], 0.5);
+        let b = cube([2.0, 2.0, 2.0], 0.5);
+        assert!((signed_distance(&a, &b) - 3f64.sqrt()).abs() < 1e-14);
+        assert!((-least_overlap(&a, &b) - 1.0).abs() < 1e-14);
+    }
+
+    /// A cube turned 45 degrees about z meets a face with its edge: centre distance c, the
+    /// edge reaches sqrt(2)/2 towards the face at 0.5 from the other centre, so the gap is
+    /// c - 0.5 - sqrt(2)/2 (closed form), and the overlap is the same expression negative.
+    #[test]
+    fn rotated_box_against_a_face() {
+        let a = cube([0.0; 3], 0.5);
+        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_4);
+        for c in [1.5, 1.1, 1.0] {
+            let b = Obb {
+                axes: *r.matrix(),
+                ..cube([c, 0.0, 0.0], 0.5)
+            };
+            let expect = c - 0.5 - 0.5 * 2f64.sqrt();
+            assert!((signed_distance(&a, &b) - expect).abs() < 1e-13, "c {c}");
+        }
+    }
+
+    /// Edge against edge: two long thin bars crossing at right angles, one along x at
+    /// z = 0, one along y at z = g + 2 h: their gap is g exactly; crossing each other
+    /// (g < 0) the depth is -g.
+    #[test]
+    fn crossing_edges() {
+        let h = 0.05;
+        let bar = |axis: Vector3<f64>, z: f64| Obb {
+            centre: Vector3::new(0.0, 0.0, z),
+            axes: Matrix3::from_columns(&[axis, Vector3::z().cross(&axis), Vector3::z()]),
+            half: Vector3::new(1.0, h, h),
+        };
+        for g in [0.3, 0.01, -0.02] {
+            let a = bar(Vector3::x(), 0.0);
+            let b = bar(Vector3::y(), g + 2.0 * h);
+            assert!((signed_distance(&a, &b) - g).abs() < 1e-13, "g {g}");
+        }
+        // turned 45 degrees about x, the lower bar offers an edge: gap g - (sqrt(2) - 1) h
+        let r = Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_4);
+        let a = bar(Vector3::x(), 0.0).moved(r.matrix(), &Vector3::zeros());
+        let b = bar(Vector3::y(), 0.3 + 2.0 * h);
+        let expect = 0.3 + h - 2f64.sqrt() * h;
+        assert!((signed_distance(&a, &b) - expect).abs() < 1e-13);
+    }
+
+    #[test]
+    fn segment_distance_closed_forms() {
+        let v = |x: f64, y: f64, z: f64| Vector3::new(x, y, z);
+        // skew lines crossing at distance 1
+        assert!(
+            (segment_distance(
+                &v(-1., 0., 0.),
+                &v(1., 0., 0.),
+                &v(0., -1., 1.),
+                &v(0., 1., 1.)
+            ) - 1.0)
+                .abs()
+                < 1e-15
+        );
+        // parallel, overlapping: distance 2
+        assert!(
+            (segment_distance(
+                &v(0., 0., 0.),
+                &v(1., 0., 0.),
+                &v(0.5, 2., 0.),
+                &v(3., 2., 0.)
+            ) - 2.0)
+                .abs()
+                < 1e-15
+        );
+        // collinear apart: end to end 1
+        assert!(
+            (segment_distance(
+                &v(0., 0., 0.),
+                &v(1., 0., 0.),
+                &v(2., 0., 0.),
+                &v(3., 0., 0.)
+            ) - 1.0)
+                .abs()
+                < 1e-15
+        );
+    }
+
+    fn random_box(rng: &mut impl rand::Rng) -> Obb {
+        let axis = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let r = Rotation3::from_scaled_axis(axis * 2.0);
+        Obb {
+            centre: Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ),
+            axes: *r.matrix(),
+            half: Vector3::new(
+                rng.random_range(0.05..0.6),
+                rng.random_range(0.05..0.6),
+                rng.random_range(0.05..0.6),
+            ),
+        }
+    }
+
+    /// Properties: symmetric in its arguments, invariant under a rigid motion of both boxes,
+    /// never below the sphere bound, and where apart equal to a brute-force distance of
+    /// sampled surface points to the other box (from above, to the sampling's resolution).
+    #[test]
+    fn properties_symmetry_invariance_bounds() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut apart = 0;
+        for _ in 0..400 {
+            let a = random_box(&mut rng);
+            let b = random_box(&mut rng);
+            let d = signed_distance(&a, &b);
+            assert!((d - signed_distance(&b, &a)).abs() < 1e-12);
+            let r = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7));
+            let t = Vector3::new(0.2, -5.0, 1.0);
+            let dm = signed_distance(&a.moved(r.matrix(), &t), &b.moved(r.matrix(), &t));
+            assert!((d - dm).abs() < 1e-12);
+            assert!(d >= sphere_bound(&a, &b) - 1e-12);
+            if d > 0.0 {
+                apart += 1;
+                // sample a's surface densely; every sample's distance to b is >= d, and the
+                // least comes within the grid resolution of d
+                let n = 24;
+                let mut best = f64::INFINITY;
+                for face in 0..6 {
+                    let (k, s) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
+                    let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                    for p in 0..=n {
+                        for q in 0..=n {
+                            let u = -1.0 + 2.0 * p as f64 / n as f64;
+                            let v = -1.0 + 2.0 * q as f64 / n as f64;
+                            let pt = a.centre
+                                + a.axes.column(k) * (s * a.half[k])
+                                + a.axes.column(i) * (u * a.half[i])
+                                + a.axes.column(j) * (v * a.half[j]);
+                            best = best.min(b.point_distance(&pt));
+                        }
+                    }
+                }
+                assert!(best >= d - 1e-12, "sample {best} below {d}");
+                let res = 2.0 * a.half.max() / n as f64;
+                assert!(best <= d + res, "{best} vs {d}");
+            } else {
+                // overlapping: moving b by the depth plus a little along some direction
+                // separates them, by less does not along any of the candidate axes
+                assert!(least_overlap(&a, &b) >= 0.0);
+            }
+        }
+        assert!(apart > 50, "{apart}");
+    }
+
+    /// Continuity: sliding one box through the other, the signed distance changes by at most
+    /// the slide (it is 1-Lipschitz in a translation).
+    #[test]
+    fn continuous_in_a_translation() {
+        let a = cube([0.0; 3], 0.5);
+        let r = Rotation3::from_scaled_axis(Vector3::new(0.4, 0.2, -0.3));
+        let mut prev: Option<f64> = None;
+        for k in 0..=400 {
+            let x = -2.0 + 4.0 * k as f64 / 400.0;
+            let b = Obb {
+                axes: *r.matrix(),
+                ..cube([x, 0.3, 0.1], 0.3)
+            };
+            let d = signed_distance(&a, &b);
+            if let Some(p) = prev {
+                assert!((d - p).abs() <= 0.01 + 1e-12, "jump at {x}: {p} -> {d}");
+            }
+            prev = Some(d);
+        }
+    }
+}

@@ -1,0 +1,352 @@
+//! The least clearance of a design's members over the continuous workspace
+//! (docs/model.md Sect. 7), found as the certified f1 is (`run::certify`): a dense sweep,
+//! then a local refinement. Pure geometry: a pose costs microseconds.
+//!
+//! 1. **Sweep**: the workspace boundary every [`RIM_STEP_DEG`] of its parameter (the cone's rim
+//!    every 3 degrees of azimuth) and [`RINGS`] rings inside it (for a box: a grid). Each pair's
+//!    least value over the sweep is kept; a pair is skipped at a pose where its bounding
+//!    spheres, or its separating-axis gap (both lower bounds of the clearance), show it cannot
+//!    come below what is already known or below the caller's `threshold`.
+//! 2. **Refinement**: every pair whose sweep minimum lies below `threshold` plus what the pose
+//!    may change between samples (the members' reach times the sweep's spacing) is refined by
+//!    a compass search inside the workspace from its worst sample, and along the boundary
+//!    when that sample lies on it.
+//!
+//! The clearance of two boxes is 1-Lipschitz in a rigid motion of either, so between sweep
+//! samples it can fall by at most the reach times the angle moved; the refinement starts
+//! wherever that could bring a pair below the threshold.
+
+use crate::geometry::{signed_distance_below, Obb};
+use crate::kinematics::workspace::Space;
+use crate::kinematics::{Pose, Workspace};
+
+use super::solids::{rule_pairs, Solids};
+use super::Design;
+
+/// Spacing of the boundary sweep, in degrees of the boundary parameter (360 = once around).
+pub const RIM_STEP_DEG: f64 = 3.0;
+/// Rings of the interior sweep (the box: grid lines per side).
+pub const RINGS: usize = 4;
+/// Pairs whose sweep minimum lies within this of the threshold are refined [m]. Between two
+/// boundary samples (3 degrees of azimuth, about 0.8 degrees of tilt change to the nearer
+/// one) no point of a member moves more than about 3 mm; between the interior rings more
+/// could, but a clearance that dips inside the workspace away from the rim by more than this
+/// between rings is not what these members do (the least clearance of every rule pair of the
+/// shipped designs lies on the rim: `tests/clearance.rs` checks the search against a dense
+/// polar grid). The report's table refines every pair.
+pub const REFINE_MARGIN: f64 = 0.003;
+/// Halvings of the compass step (from half the sweep's spacing).
+const SHRINKS: u32 = 12;
+const MOVES: usize = 60;
+
+/// A pair's least clearance and where.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairMinimum {
+    /// Member indices (`solids::MEMBERS`).
+    pub pair: (usize, usize),
+    /// Least signed clearance found [m] (negative: the members overlap by that depth).
+    pub clearance: f64,
+    pub pose: Pose,
+    /// Whether the search refined it (else the sweep's value, known to stay above the
+    /// threshold).
+    pub refined: bool,
+}
+
+/// The sweep and search over one workspace (built once per study).
+#[derive(Clone, Debug)]
+pub struct ClearanceSearch {
+    space: Space,
+    /// Sweep points in search coordinates, with their poses; `rim[k]` says whether on the
+    /// boundary (its boundary parameter).
+    points: Vec<([f64; 2], Pose, Option<f64>)>,
+    /// The sweep's spacing as an angle bound [rad]: no pose is farther from a sample.
+    spacing_rad: f64,
+    step: [f64; 2],
+    pairs: Vec<(usize, usize)>,
+    /// A coarse grid of poses covering the workspace within `coarse_spacing_rad` (the far
+    /// pairs' test).
+    coarse: Vec<Pose>,
+    coarse_spacing_rad: f64,
+}
+
+impl ClearanceSearch {
+    /// The search over `ws` for the rule pairs (`solids::rule_pairs`).
+    pub fn new(ws: &Workspace) -> Self {
+        Self::for_pairs(ws, rule_pairs())
+    }
+
+    /// The search for any set of member pairs.
+    pub fn for_pairs(ws: &Workspace, pairs: Vec<(usize, usize)>) -> Self {
+        let space = Space::of(ws);
+        let mut points = Vec::new();
+        let nrim = (360.0 / RIM_STEP_DEG).round() as usize;
+        for k in 0..nrim {
+            let t = k as f64 / nrim as f64;
+            let u = space.boundary(t);
+            points.push((u, space.pose(u), Some(t)));
+        }
+        let (spacing_rad, step) = match space {
+            Space::Disk { s, .. } => {
+                for ring in 0..RINGS {
+                    let r = s * ring as f64 / RINGS as f64;
+                    let n = (6 * ring).max(1);
+                    for k in 0..n {
+                        let phi = std::f64::consts::TAU * k as f64 / n as f64;
+                        let u = [r * phi.cos(), r * phi.sin()];
+                        points.push((u, space.pose(u), None));
+                    }
+                }
+                // ring spacing s / RINGS in w; the rim's chord; dw ~ d angle near the cone
+                let h = s / RINGS as f64;
+                let chord = s * (RIM_STEP_DEG.to_radians());
+                (h.max(chord) * 1.2, [0.5 * h, 0.5 * h])
+            }
+            Space::Rect { lo, hi, .. } => {
+                let n = RINGS + 1;
+                for i in 1..n {
+                    for j in 1..n {
+                        let u = [
+                            lo[0] + (hi[0] - lo[0]) * i as f64 / n as f64,
+                            lo[1] + (hi[1] - lo[1]) * j as f64 / n as f64,
+                        ];
+                        points.push((u, space.pose(u), None));
+                    }
+                }
+                let h = [(hi[0] - lo[0]) / n as f64, (hi[1] - lo[1]) / n as f64];
+                (h[0].hypot(h[1]), [0.5 * h[0], 0.5 * h[1]])
+            }
+        };
+        // the coarse cover: the workspace's bounding box in (theta1, theta2) on a 5 x 5 grid
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (_, p, _) in &points {
+            lo = [lo[0].min(p.theta1), lo[1].min(p.theta2)];
+            hi = [hi[0].max(p.theta1), hi[1].max(p.theta2)];
+        }
+        let nc = 5;
+        let mut coarse = Vec::with_capacity(nc * nc);
+        for i in 0..nc {
+            for j in 0..nc {
+                let t1 = lo[0] + (hi[0] - lo[0]) * i as f64 / (nc - 1) as f64;
+                let t2 = lo[1] + (hi[1] - lo[1]) * j as f64 / (nc - 1) as f64;
+                coarse.push(Pose::new(t1, t2));
+            }
+        }
+        // no pose of the box is farther than half a cell diagonal from a grid point
+        let coarse_spacing_rad =
+            0.5 * ((hi[0] - lo[0]) / (nc - 1) as f64).hypot((hi[1] - lo[1]) / (nc - 1) as f64);
+        ClearanceSearch {
+            space,
+            points,
+            spacing_rad,
+            step,
+            pairs,
+            coarse,
+            coarse_spacing_rad,
+        }
+    }
+
+    pub fn pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
+    pub fn space(&self) -> &Space {
+        &self.space
+    }
+
+    /// The least clearance of every pair over the workspace, each refined.
+    pub fn all_pairs(&self, design: &Design) -> Vec<PairMinimum> {
+        self.search(design, f64::INFINITY)
+    }
+
+    /// Every pair's least clearance, refined where it may come below `threshold` [m]; the
+    /// others carry their sweep value (above `threshold` wherever the pose goes).
+    pub fn search(&self, design: &Design, threshold: f64) -> Vec<PairMinimum> {
+        let solids = Solids::new(design);
+        let np = self.pairs.len();
+        let mut best = vec![(f64::INFINITY, 0usize); np];
+        // between samples a clearance falls by at most reach * spacing
+        let reach = solids.reach();
+        let limit = if threshold.is_finite() {
+            threshold + REFINE_MARGIN.min(2.0 * reach * self.spacing_rad)
+        } else {
+            threshold
+        };
+        // Pairs whose bounding spheres stay apart by more than the limit at every pose of a
+        // coarse grid, less what the spheres can move between its points, are never close:
+        // they skip the sweep (their value is then taken at one pose).
+        let far: Vec<bool> = {
+            let coarse = &self.coarse;
+            let slack = 2.0 * reach * self.coarse_spacing_rad;
+            let placed: Vec<[Obb; 23]> = coarse.iter().map(|p| solids.at(*p)).collect();
+            self.pairs
+                .iter()
+                .map(|&(i, j)| {
+                    placed
+                        .iter()
+                        .all(|b| crate::geometry::sphere_bound(&b[i], &b[j]) - slack >= limit)
+                })
+                .collect()
+        };
+        for (k, (_, pose, _)) in self.points.iter().enumerate() {
+            let boxes = solids.at(*pose);
+            for (q, &(i, j)) in self.pairs.iter().enumerate() {
+                if far[q] {
+                    continue;
+                }
+                let cut = best[q].0.min(limit);
+                if let Some(c) = below(&boxes[i], &boxes[j], cut) {
+                    best[q] = (c, k);
+                }
+            }
+        }
+        let mut out = Vec::with_capacity(np);
+        for (q, &p) in self.pairs.iter().enumerate() {
+            let (c, k) = best[q];
+            if !c.is_finite() {
+                // never below the limit at any sample: above the threshold everywhere
+                let (_, pose, _) = self.points[0];
+                out.push(PairMinimum {
+                    pair: p,
+                    clearance: solids.pair_clearance(p, pose),
+                    pose,
+                    refined: false,
+                });
+                continue;
+            }
+            if c >= limit {
+                out.push(PairMinimum {
+                    pair: p,
+                    clearance: c,
+                    pose: self.points[k].1,
+                    refined: false,
+                });
+                continue;
+            }
+            let f = |u: [f64; 2]| solids.pair_clearance(p, self.space.pose(self.space.project(u)));
+            // a search may stop once what is left to find at its step (reach * step, both
+            // members moving) cannot bring the pair below the threshold
+            let rate = 2.0 * reach * 1.2;
+            // a minimum on the boundary is searched along it; one inside, by the compass,
+            // whose polls beyond the boundary are projected onto it
+            let (cb, ub) = match self.points[k].2 {
+                Some(t) => self.along_boundary(&f, t, c, threshold, rate),
+                None => self.interior(&f, self.points[k].0, c, threshold, rate),
+            };
+            out.push(PairMinimum {
+                pair: p,
+                clearance: cb,
+                pose: self.space.pose(self.space.project(ub)),
+                refined: true,
+            });
+        }
+        out
+    }
+
+    /// The least clearance over the rule pairs at one pose, and the pair (for maps).
+    pub fn least_at(&self, solids: &Solids, pose: Pose) -> (f64, (usize, usize)) {
+        let boxes = solids.at(pose);
+        let mut best = (f64::INFINITY, self.pairs[0]);
+        for &(i, j) in &self.pairs {
+            if let Some(c) = below(&boxes[i], &boxes[j], best.0) {
+                best = (c, (i, j));
+            }
+        }
+        best
+    }
+
+    /// Compass search inside the workspace from `u` (value `c`), until the step is spent or
+    /// `c - rate * step >= stop` (nothing below `stop` left within reach of the step).
+    fn interior(
+        &self,
+        f: &dyn Fn([f64; 2]) -> f64,
+        mut u: [f64; 2],
+        mut c: f64,
+        stop: f64,
+        rate: f64,
+    ) -> (f64, [f64; 2]) {
+        const DIRS: [[f64; 2]; 8] = [
+            [1.0, 0.0],
+            [-1.0, 0.0],
+            [0.0, 1.0],
+            [0.0, -1.0],
+            [1.0, 1.0],
+            [-1.0, -1.0],
+            [1.0, -1.0],
+            [-1.0, 1.0],
+        ];
+        let mut h = self.step;
+        for _ in 0..=SHRINKS {
+            for _ in 0..MOVES {
+                let mut next: Option<(f64, [f64; 2])> = None;
+                for d in DIRS {
+                    let v = self.space.project([u[0] + h[0] * d[0], u[1] + h[1] * d[1]]);
+                    if v == u {
+                        continue;
+                    }
+                    let cv = f(v);
+                    if cv < c && next.is_none_or(|(cb, _)| cv < cb) {
+                        next = Some((cv, v));
+                    }
+                }
+                match next {
+                    Some((cv, v)) => (c, u) = (cv, v),
+                    None => break,
+                }
+            }
+            if c - rate * h[0].hypot(h[1]) >= stop {
+                break;
+            }
+            h = [h[0] / 2.0, h[1] / 2.0];
+        }
+        (c, u)
+    }
+
+    /// Compass search along the boundary from parameter `t`, stopping as [`Self::interior`].
+    fn along_boundary(
+        &self,
+        f: &dyn Fn([f64; 2]) -> f64,
+        mut t: f64,
+        mut c: f64,
+        stop: f64,
+        rate: f64,
+    ) -> (f64, [f64; 2]) {
+        let mut dt = RIM_STEP_DEG / 360.0;
+        // the boundary's length per unit of its parameter, bounding a move of dt
+        let per_t = {
+            let (a, b) = (self.space.boundary(0.0), self.space.boundary(1e-3));
+            (a[0] - b[0]).hypot(a[1] - b[1]) / 1e-3 * 1.5
+        };
+        for _ in 0..=SHRINKS {
+            if c - rate * per_t * dt >= stop {
+                break;
+            }
+            for _ in 0..MOVES {
+                let a = f(self.space.boundary(t + dt));
+                let b = f(self.space.boundary(t - dt));
+                if a < c && a <= b {
+                    (c, t) = (a, t + dt);
+                } else if b < c {
+                    (c, t) = (b, t - dt);
+                } else {
+                    break;
+                }
+            }
+            dt /= 2.0;
+        }
+        (c, self.space.boundary(t))
+    }
+}
+
+/// The signed distance of two boxes if it is below `cut`, found cheaply where it is not: the
+/// bounding spheres, then the separating-axis gap, bound it from below.
+fn below(a: &Obb, b: &Obb, cut: f64) -> Option<f64> {
+    signed_distance_below(a, b, cut)
+}
+
+/// The least of a set of pair minima (`None` if empty).
+pub fn least(pairs: &[PairMinimum]) -> Option<PairMinimum> {
+    pairs
+        .iter()
+        .copied()
+        .min_by(|a, b| a.clearance.total_cmp(&b.clearance))
+}

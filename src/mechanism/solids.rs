@@ -1,0 +1,345 @@
+//! The members of `seed-2015` as solids, and which pairs of them must keep clear
+//! (docs/model.md Sect. 7).
+//!
+//! Every beam element is the box of its section between its two nodes, oriented as the FE
+//! model orients it (width along the element's width direction, height normal to it), placed
+//! at the pose with its component: A's members turn by `Rx(theta1)`, B's by `Ry(theta2)`, and
+//! a driven link moves with its joint point `B_i` (it stays parallel to z). The sub-plates have
+//! no solid in the model and are not checked.
+//!
+//! Candidate pairs are the members of different components (A, B and each of the four
+//! links). A pair joined at a joint (a link's lower element and the member of A or B that ends
+//! at its `B_i`) is not checked at all: the stick model has no geometry of the pin and its
+//! fork, which is where those two meet; every other pair is checked everywhere along both
+//! members. Of the candidates, the pairs that the Table 1 design keeps clear over its whole
+//! workspace are the **rules**; the pairs that overlap even for Table 1 ([`ARTIFACTS`]) are
+//! artifacts of the reconstruction's unknown real shapes (a stick model whose sections were
+//! chosen for stiffness, not a solid layout) and are reported, never constrained.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::Design;
+use crate::geometry::Obb;
+use crate::kinematics::{rx, ry, Pose};
+
+/// Which rigid body a member moves with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Component {
+    A,
+    B,
+    /// Driven link 1..4.
+    Link(u8),
+}
+
+/// Member names (the paper's node numbers; link elements by link and half), in the order of
+/// [`Solids::at`].
+pub const MEMBERS: [&str; 23] = [
+    "A arm 11-12",
+    "A base 12-13",
+    "A base 13-14",
+    "A arm 14-15",
+    "A post 13-16",
+    "A crossbar 16-17",
+    "A crossbar 16-18",
+    "B short side 21-22",
+    "B long side 22-23",
+    "B long side 23-24",
+    "B short side 24-25",
+    "B short side 25-26",
+    "B long side 26-27",
+    "B long side 27-28",
+    "B short side 28-21",
+    "link 1 lower",
+    "link 1 upper",
+    "link 2 lower",
+    "link 2 upper",
+    "link 3 lower",
+    "link 3 upper",
+    "link 4 lower",
+    "link 4 upper",
+];
+
+/// The component of member `m`.
+pub fn component(m: usize) -> Component {
+    match m {
+        0..=6 => Component::A,
+        7..=14 => Component::B,
+        _ => Component::Link(((m - 15) / 2 + 1) as u8),
+    }
+}
+
+/// Pairs joined at a joint, as (link's lower element, member ending at its B_i): B1 = node 17,
+/// B3 = node 18 (A's crossbar ends), B2 = node 23, B4 = node 27 (the middle of B's long sides).
+const JOINED: [(usize, usize); 6] = [(15, 5), (19, 6), (17, 8), (17, 9), (21, 12), (21, 13)];
+
+/// The candidate pairs `(i, j)`, `i < j`: members of different components not joined at a
+/// joint.
+pub fn candidate_pairs() -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for i in 0..MEMBERS.len() {
+        for j in i + 1..MEMBERS.len() {
+            let joined = JOINED
+                .iter()
+                .any(|&(a, b)| (a, b) == (i, j) || (b, a) == (i, j));
+            if component(i) != component(j) && !joined {
+                out.push((i, j));
+            }
+        }
+    }
+    out
+}
+
+/// The candidate pairs that overlap for the Table 1 design somewhere in its 30-degree cone
+/// (`tests/clearance.rs` derives this list again from Table 1): A's arms (70 mm deep along x
+/// at x_A = r2 + c_A) reach into B's long sides at x = r2 (7 mm at home, 23.8 mm at the rim),
+/// and into links 2 and 4 when B tilts (20 mm). docs/model.md Sect. 7 gives the reasons.
+pub const ARTIFACTS: [(&str, &str); 6] = [
+    ("A arm 11-12", "B long side 26-27"),
+    ("A arm 11-12", "B long side 27-28"),
+    ("A arm 11-12", "link 4 lower"),
+    ("A arm 14-15", "B long side 22-23"),
+    ("A arm 14-15", "B long side 23-24"),
+    ("A arm 14-15", "link 2 lower"),
+];
+
+fn index(name: &str) -> usize {
+    MEMBERS
+        .iter()
+        .position(|m| *m == name)
+        .expect("a member name")
+}
+
+/// The rule pairs: every candidate pair but the [`ARTIFACTS`].
+pub fn rule_pairs() -> Vec<(usize, usize)> {
+    let art: Vec<(usize, usize)> = ARTIFACTS
+        .iter()
+        .map(|(a, b)| {
+            let (i, j) = (index(a), index(b));
+            (i.min(j), i.max(j))
+        })
+        .collect();
+    candidate_pairs()
+        .into_iter()
+        .filter(|p| !art.contains(p))
+        .collect()
+}
+
+/// The artifact pairs as member indices.
+pub fn artifact_pairs() -> Vec<(usize, usize)> {
+    candidate_pairs()
+        .into_iter()
+        .filter(|p| !rule_pairs().contains(p))
+        .collect()
+}
+
+/// A pair's name, "member / member".
+pub fn pair_name(p: (usize, usize)) -> String {
+    format!("{} / {}", MEMBERS[p.0], MEMBERS[p.1])
+}
+
+/// The members of one design at the home pose, in their components' frames.
+#[derive(Clone, Debug)]
+pub struct Solids {
+    home: [Obb; 23],
+    /// Joint points B_i at home (links 1..4).
+    b_home: [Vector3<f64>; 4],
+}
+
+impl Solids {
+    pub fn new(d: &Design) -> Self {
+        let v = Vector3::new;
+        let (x, y) = (Vector3::x(), Vector3::y());
+        let (xa, ha, r1, r2, hb) = (d.x_a(), d.h_a, d.r1, d.r2, d.h_b());
+        let a = [
+            v(xa, 0.0, 0.0),
+            v(xa, 0.0, -ha),
+            v(0.0, 0.0, -ha),
+            v(-xa, 0.0, -ha),
+            v(-xa, 0.0, 0.0),
+            v(0.0, 0.0, 0.0),
+            v(0.0, -r1, 0.0),
+            v(0.0, r1, 0.0),
+        ];
+        let b = [
+            v(0.0, hb, 0.0),
+            v(-r2, hb, 0.0),
+            v(-r2, 0.0, 0.0),
+            v(-r2, -hb, 0.0),
+            v(0.0, -hb, 0.0),
+            v(r2, -hb, 0.0),
+            v(r2, 0.0, 0.0),
+            v(r2, hb, 0.0),
+        ];
+        let prism = |p: Vector3<f64>, q: Vector3<f64>, s: crate::fe::Rect, w: Vector3<f64>| {
+            Obb::prism(p, q, s.w, s.h, w)
+        };
+        let mut home = Vec::with_capacity(23);
+        // component A (mechanism::build's a_beams, same order)
+        for (i, j, s, w) in [
+            (0, 1, d.a_arm, y),
+            (1, 2, d.a_base, y),
+            (2, 3, d.a_base, y),
+            (3, 4, d.a_arm, y),
+            (2, 5, d.a_post, y),
+            (5, 6, d.a_cross, x),
+            (5, 7, d.a_cross, x),
+        ] {
+            home.push(prism(a[i], a[j], s, w));
+        }
+        for k in 0..8 {
+            let short = matches!(k, 0 | 3 | 4 | 7);
+            let (s, w) = if short { (d.b_short, y) } else { (d.b_long, x) };
+            home.push(prism(b[k], b[(k + 1) % 8], s, w));
+        }
+        let b_home = [a[6], b[2], a[7], b[6]];
+        for (i, bi) in b_home.iter().enumerate() {
+            let w = if i % 2 == 0 { y } else { x };
+            let top = bi + Vector3::z() * d.l_ab;
+            let mid = (bi + top) * 0.5;
+            home.push(prism(*bi, mid, d.link, w));
+            home.push(prism(mid, top, d.link, w));
+        }
+        Solids {
+            home: home.try_into().expect("23 members"),
+            b_home,
+        }
+    }
+
+    /// The rigid motion of member `m` at a pose, from the two rotations.
+    fn motion(
+        &self,
+        m: usize,
+        ra: &Matrix3<f64>,
+        rb: &Matrix3<f64>,
+    ) -> (Matrix3<f64>, Vector3<f64>) {
+        match component(m) {
+            Component::A => (*ra, Vector3::zeros()),
+            Component::B => (*rb, Vector3::zeros()),
+            Component::Link(i) => {
+                let i = (i - 1) as usize;
+                let r = if i % 2 == 0 { ra } else { rb };
+                (Matrix3::identity(), r * self.b_home[i] - self.b_home[i])
+            }
+        }
+    }
+
+    /// Every member at `pose`, in the order of [`MEMBERS`].
+    pub fn at(&self, pose: Pose) -> [Obb; 23] {
+        let (ra, rb) = (rx(pose.theta1), ry(pose.theta2));
+        std::array::from_fn(|m| {
+            let (r, t) = self.motion(m, &ra, &rb);
+            self.home[m].moved(&r, &t)
+        })
+    }
+
+    /// Member `m` alone at `pose`.
+    pub fn member_at(&self, m: usize, pose: Pose) -> Obb {
+        let (ra, rb) = (rx(pose.theta1), ry(pose.theta2));
+        let (r, t) = self.motion(m, &ra, &rb);
+        self.home[m].moved(&r, &t)
+    }
+
+    /// The signed clearance of pair `p` at `pose` [m] (`geometry::signed_distance`).
+    pub fn pair_clearance(&self, p: (usize, usize), pose: Pose) -> f64 {
+        crate::geometry::signed_distance(&self.member_at(p.0, pose), &self.member_at(p.1, pose))
+    }
+
+    /// The largest distance any point of a member can have from the axis it turns about
+    /// (for A: x, for B: y; a link moves like its joint point), bounding how fast a
+    /// clearance can change with the pose: `|d clearance| <= reach * |d theta|` per angle.
+    pub fn reach(&self) -> f64 {
+        let mut r: f64 = 0.0;
+        for (m, b) in self.home.iter().enumerate() {
+            let axis = match component(m) {
+                Component::A => 0,
+                Component::B => 1,
+                Component::Link(i) => {
+                    r = r.max(self.b_home[(i - 1) as usize].norm());
+                    continue;
+                }
+            };
+            let off: f64 = b
+                .centre
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| *k != axis)
+                .map(|(_, c)| c * c)
+                .sum::<f64>()
+                .sqrt();
+            r = r.max(off + b.radius());
+        }
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mechanism::{build, ModelSpec};
+
+    /// Self-consistency: the solids are the FE model's elements (end nodes, width direction,
+    /// section) at random poses, so the clearance sees the model the frequencies come from.
+    #[test]
+    fn solids_are_the_fe_elements_at_every_pose() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let d = Design::default();
+        let s = Solids::new(&d);
+        for _ in 0..20 {
+            let pose = Pose::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
+            let m = build(&d, pose, ModelSpec::euler_bernoulli(1)).unwrap();
+            let boxes = s.at(pose);
+            assert_eq!(m.frame.beams.len(), 23);
+            for (k, beam) in m.frame.beams.iter().enumerate() {
+                let e = Obb::prism(
+                    m.frame.nodes[beam.n1],
+                    m.frame.nodes[beam.n2],
+                    beam.section.w,
+                    beam.section.h,
+                    beam.width_dir,
+                );
+                let b = &boxes[k];
+                assert!((e.centre - b.centre).norm() < 1e-12, "{}", MEMBERS[k]);
+                assert!((e.half - b.half).norm() < 1e-12, "{}", MEMBERS[k]);
+                for c in 0..3 {
+                    // an axis or its opposite: the box is the same
+                    let dot = e.axes.column(c).dot(&b.axes.column(c)).abs();
+                    assert!((dot - 1.0).abs() < 1e-12, "{} axis {c}", MEMBERS[k]);
+                }
+            }
+        }
+    }
+
+    /// docs/model.md Sect. 7: at home A's crossbar stands r2 - (a_cross.w + b_long.w) / 2 =
+    /// 26.5 mm from B's long sides (the crossbar's faces at x = +-a_cross.w/2, the sides'
+    /// inner faces at x = +-(r2 - b_long.w/2)).
+    #[test]
+    fn table1_home_crossbar_to_ring_sides_is_26_5_mm() {
+        let d = Design::default();
+        let s = Solids::new(&d);
+        let expect = d.r2 - (d.a_cross.w + d.b_long.w) / 2.0;
+        assert!((expect - 0.0265).abs() < 1e-12);
+        for cross in [5, 6] {
+            for side in [8, 9, 12, 13] {
+                let c = s.pair_clearance((cross, side), Pose::new(0.0, 0.0));
+                assert!(
+                    (c - expect).abs() < 1e-12,
+                    "{}: {c}",
+                    pair_name((cross, side))
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pairs_partition_the_candidates() {
+        let c = candidate_pairs();
+        let r = rule_pairs();
+        let a = artifact_pairs();
+        assert_eq!(r.len() + a.len(), c.len());
+        assert_eq!(a.len(), ARTIFACTS.len());
+        // no pair within one component, none joined
+        assert!(c.iter().all(|&(i, j)| component(i) != component(j)));
+        assert!(!c.contains(&(5, 15)) && !c.contains(&(8, 17)));
+    }
+}
