@@ -156,3 +156,49 @@ fn least_clearance_is_continuous_in_the_pose() {
         }
     }
 }
+
+/// The committed optima keep `min_clearance_m` for every rule pair at every pose: the
+/// optimise study's optimum and every Pareto front point (reports/), and the CI baselines'
+/// optima, each against a 48-ring polar grid (brute force, independent of the search).
+#[test]
+fn committed_optima_keep_their_clearance_on_a_dense_grid() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let search = ClearanceSearch::new(&Workspace::default_cone());
+    let design_of = |v: &serde_json::Value| {
+        let mut d = Design::default();
+        for (k, x) in v.as_object().unwrap() {
+            d.set(k, x.as_f64().unwrap()).unwrap();
+        }
+        d
+    };
+    let mut checked = 0;
+    for file in [
+        "reports/optimise/results.json",
+        "reports/pareto/results.json",
+        "tests/baselines/ci.json",
+        "tests/baselines/ci-full.json",
+        "tests/baselines/ci-pareto.json",
+    ] {
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join(file)).unwrap()).unwrap();
+        let mut designs = Vec::new();
+        if let Some(o) = r.get("optimum") {
+            designs.push(o["design"].clone());
+        }
+        if let Some(front) = r.get("front").and_then(|f| f.as_array()) {
+            designs.extend(front.iter().map(|p| p["design"].clone()));
+        }
+        assert!(!designs.is_empty(), "{file}: no optimum");
+        for v in designs {
+            let d = design_of(&v);
+            let (g, pose) = polar_grid_least(&search, &d, 48);
+            assert!(
+                g >= 0.0,
+                "{file}: a rule pair overlaps by {} mm at {pose:?}",
+                -g * 1e3
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5);
+}

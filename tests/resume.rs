@@ -126,8 +126,10 @@ fn interrupted_then_resumed_at(study: &str, signal: &str, ready: &dyn Fn(&Path) 
 /// added poses included.
 #[test]
 fn refine_poses_run_interrupted_in_a_later_round_resumes() {
+    // In the second round (run 1): with the clearance constraint (issue 24) the refinement
+    // accepts after two rounds, so there is no third to interrupt.
     interrupted_then_resumed_at("tests/studies/resume-refine.toml", "INT", &|dir| {
-        rows_of_run(dir, 2) >= 5
+        rows_of_run(dir, 1) >= 3
     });
 }
 
