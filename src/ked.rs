@@ -54,15 +54,29 @@ pub struct ClearanceConstraint {
     /// (pair, pose) rows, in the order learnt.
     critical: Mutex<Vec<((usize, usize), Pose)>>,
     memo: Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>,
+    /// What the constraint has cost: workspace searches and their nanoseconds, row
+    /// evaluations and theirs ([`ClearanceConstraint::cost`]).
+    spent: [std::sync::atomic::AtomicU64; 4],
+}
+
+/// What a run's clearance constraint cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClearanceCost {
+    pub searches: u64,
+    pub search_s: f64,
+    pub row_calls: u64,
+    pub rows_s: f64,
 }
 
 /// Rows whose clearance exceeds the floor by more than this are left out (inactive) [m].
-const ROW_BAND: f64 = 0.01;
+const ROW_BAND: f64 = 0.005;
+/// Rows within this of the floor are linearised for the solver (with gradients) [m].
+const GRADIENT_BAND: f64 = 0.002;
 /// The exact test accepts a design whose least clearance is at least the floor plus this
 /// [m]: the search is a refinement, so the optimum keeps a micrometre in hand.
 pub const CLEARANCE_SAFETY: f64 = 1e-6;
 /// Rows learnt per pair at most.
-const ROWS_PER_PAIR: usize = 4;
+const ROWS_PER_PAIR: usize = 3;
 
 impl ClearanceConstraint {
     pub fn new(floor: f64, search: ClearanceSearch) -> Self {
@@ -71,7 +85,29 @@ impl ClearanceConstraint {
             search,
             critical: Mutex::new(Vec::new()),
             memo: Mutex::new(HashMap::new()),
+            spent: Default::default(),
         }
+    }
+
+    /// Searches and row evaluations so far, with the time they took.
+    pub fn cost(&self) -> ClearanceCost {
+        let v: Vec<u64> = self
+            .spent
+            .iter()
+            .map(|a| a.load(std::sync::atomic::Ordering::Relaxed))
+            .collect();
+        ClearanceCost {
+            searches: v[1],
+            search_s: v[0] as f64 * 1e-9,
+            row_calls: v[3],
+            rows_s: v[2] as f64 * 1e-9,
+        }
+    }
+
+    fn spend(&self, k: usize, t0: std::time::Instant) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.spent[2 * k].fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
+        self.spent[2 * k + 1].fetch_add(1, Relaxed);
     }
 
     /// The pairs' least clearances of `design` that the exact test needs (refined wherever
@@ -81,7 +117,9 @@ impl ClearanceConstraint {
         if let Some(v) = self.memo.lock().expect("memo").get(&key) {
             return v.clone();
         }
+        let t0 = std::time::Instant::now();
         let v = self.search.search(design, self.floor + CLEARANCE_SAFETY);
+        self.spend(0, t0);
         self.memo.lock().expect("memo").insert(key, v.clone());
         v
     }
@@ -90,7 +128,14 @@ impl ClearanceConstraint {
     /// [`CLEARANCE_SAFETY`]); `x` keys the memo.
     pub fn check(&self, x: &[f64], design: &Design) -> Result<(), String> {
         let m = self.minima(x, design);
-        match least(&m) {
+        let l = least(&m);
+        if l.is_some_and(|l| l.clearance < self.floor + CLEARANCE_SAFETY) {
+            // A design the rows let through but the workspace test refuses: its worst poses
+            // become rows, or the solver would propose it again (the exchange method). The
+            // solver calls this in its own deterministic order, also when resumed.
+            self.learn(x, design);
+        }
+        match l {
             Some(l) if l.clearance < self.floor + CLEARANCE_SAFETY => Err(format!(
                 "clearance {:.3} mm < min_clearance_m {:.3} mm: {} at theta1 = {:.3} deg, theta2 = {:.3} deg",
                 l.clearance * 1e3,
@@ -125,7 +170,26 @@ impl ClearanceConstraint {
     }
 
     /// The rows at the learnt poses, with central-difference gradients in `keys`.
-    fn rows(&self, x: &[f64], design: &Design, keys: &[&'static str]) -> Vec<ExplicitRow> {
+    fn rows(
+        &self,
+        x: &[f64],
+        design: &Design,
+        keys: &[&'static str],
+        gradients: bool,
+    ) -> Vec<ExplicitRow> {
+        let t0 = std::time::Instant::now();
+        let r = self.rows_inner(x, design, keys, gradients);
+        self.spend(1, t0);
+
+        r
+    }
+    fn rows_inner(
+        &self,
+        x: &[f64],
+        design: &Design,
+        keys: &[&'static str],
+        gradients: bool,
+    ) -> Vec<ExplicitRow> {
         let crit = self.critical.lock().expect("rows").clone();
         if crit.is_empty() {
             return vec![];
@@ -142,20 +206,39 @@ impl ClearanceConstraint {
             })
             .filter(|r| r.2 < ROW_BAND)
             .collect();
+        if !gradients {
+            return live
+                .into_iter()
+                .map(|(_, _, value)| ExplicitRow {
+                    value,
+                    gradient: vec![],
+                })
+                .collect();
+        }
+        // the solver's linearisation: the rows near activity (a trust-region step moves a
+        // clearance by millimetres at most; the others only need their values)
+        let live: Vec<_> = live.into_iter().filter(|r| r.2 < GRADIENT_BAND).collect();
         if live.is_empty() {
             return vec![];
         }
+        // one-sided differences: at a fixed pose the clearance of boxes is piecewise linear
+        // in the lengths and sizes (the closest features move linearly with them)
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
         for (i, k) in keys.iter().enumerate() {
             let h = 1e-7;
             let mut dp = design.clone();
             dp.set(k, x[i] + h).expect("known key");
-            let mut dm = design.clone();
-            dm.set(k, x[i] - h).expect("known key");
-            let (sp, sm) = (Solids::new(&dp), Solids::new(&dm));
-            for (r, (p, pose, _)) in live.iter().enumerate() {
-                grads[r][i] =
-                    (sp.pair_clearance(*p, *pose) - sm.pair_clearance(*p, *pose)) / (2.0 * h);
+            let sp = Solids::new(&dp);
+            // a variable moves only some members (and the links with their joints): rows of
+            // pairs it leaves alone have no slope in it
+            let moved: Vec<bool> = (0..23)
+                .map(|m| sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m))
+                .collect();
+            for (r, (p, pose, v)) in live.iter().enumerate() {
+                if moved[p.0] || moved[p.1] {
+                    let base = v + self.floor + CLEARANCE_SAFETY;
+                    grads[r][i] = (sp.pair_clearance(*p, *pose) - base) / h;
+                }
             }
         }
         live.into_iter()
@@ -362,7 +445,18 @@ impl Problem for KedProblem {
         if d.check_geometry().is_err() {
             return vec![];
         }
-        self.clearance.rows(x, &d, &self.keys)
+        self.clearance.rows(x, &d, &self.keys, true)
+    }
+    fn explicit_values(&self, x: &[f64]) -> Vec<f64> {
+        let d = self.design(x);
+        if d.check_geometry().is_err() {
+            return vec![];
+        }
+        self.clearance
+            .rows(x, &d, &self.keys, false)
+            .into_iter()
+            .map(|r| r.value)
+            .collect()
     }
     fn explicit_check(&self, x: &[f64]) -> Result<(), String> {
         let d = self.design(x);

@@ -268,6 +268,27 @@ pub fn bench(
         "certified minimum: {cert_ms:.1} ms ({cert_solves} pose solves), {cert_designs:.1} designs' worth"
     );
 
+    // Clearance (issue 24): the exact test of one design over the continuous workspace, as an
+    // optimiser runs it for every evaluated design (threshold min_clearance_m = 0), and the
+    // full table a report makes, each against one design evaluation (nev 1, 2 threads).
+    let search = crate::mechanism::clearance::ClearanceSearch::new(&study.workspace);
+    let mut test_ms = Vec::new();
+    let mut table_ms = Vec::new();
+    for _ in 0..REPS_CERT {
+        let t = Instant::now();
+        std::hint::black_box(search.search(study.design(), crate::ked::CLEARANCE_SAFETY));
+        test_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        std::hint::black_box(search.all_pairs(study.design()));
+        table_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let clear_test_ms = median(&mut test_ms);
+    let clear_table_ms = median(&mut table_ms);
+    eprintln!(
+        "clearance: exact test {clear_test_ms:.3} ms ({:.2} designs' worth), report table {clear_table_ms:.1} ms",
+        clear_test_ms / t2n1
+    );
+
     // Mesh scaling.
     let mut mesh_rows = Vec::new();
     for m in [1usize, 2, 4, 8] {
@@ -378,6 +399,7 @@ pub fn bench(
         "two_thread_runs_without_speedup": stalled,
         "two_thread_runs_without_speedup_nev1": stalled1,
         "max_rel_eigenvalue_diff": max_rel,
+        "clearance": {"test_ms": clear_test_ms, "table_ms": clear_table_ms, "test_designs_worth": clear_test_ms / t2n1},
         "certify": {"ms": cert_ms, "pose_solves": cert_solves, "designs_worth": cert_designs, "share_of_run": cert_share, "run_evaluations": CERT_RUN_EVALUATIONS},
         "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3})).collect::<Vec<_>>(),
         "mesh_exponent": mesh_exponent,
@@ -534,6 +556,17 @@ fn markdown(
         f(&c["designs_worth"]),
         100.0 * f(&c["share_of_run"]),
         c["run_evaluations"]
+    );
+    let cl = &j["clearance"];
+    s += &format!(
+        "Clearance of the study's design over the continuous workspace (issue 24; \
+         `src/mechanism/clearance.rs`): the exact test an optimiser runs on every evaluated design \
+         {:.3} ms median of 7 ({:.2} design evaluations' worth, nev 1, 2 threads); the full table \
+         of a report (every rule pair refined) {:.1} ms. The solver's linearised rows cost besides \
+         (see the README).\n\n",
+        f(&cl["test_ms"]),
+        f(&cl["test_designs_worth"]),
+        f(&cl["table_ms"])
     );
     let ph = &j["us_per_pose_phases"];
     s += &format!(

@@ -20,7 +20,7 @@ use crate::geometry::{signed_distance_below, Obb};
 use crate::kinematics::workspace::Space;
 use crate::kinematics::{Pose, Workspace};
 
-use super::solids::{rule_pairs, Solids};
+use super::solids::{orbit, rule_pairs, Solids};
 use super::Design;
 
 /// Spacing of the boundary sweep, in degrees of the boundary parameter (360 = once around).
@@ -67,6 +67,12 @@ pub struct ClearanceSearch {
     /// pairs' test).
     coarse: Vec<Pose>,
     coarse_spacing_rad: f64,
+    /// The pairs searched: one of each mirror orbit where the workspace is symmetric (every
+    /// design is, `solids::orbit`), else all.
+    reps: Vec<(usize, usize)>,
+    /// For every pair: its representative (index into `reps`) and the image of the orbit it
+    /// is (0 identity, 1 y mirror, 2 x mirror, 3 both).
+    image_of: Vec<(usize, usize)>,
 }
 
 impl ClearanceSearch {
@@ -134,6 +140,35 @@ impl ClearanceSearch {
         // no pose of the box is farther than half a cell diagonal from a grid point
         let coarse_spacing_rad =
             0.5 * ((hi[0] - lo[0]) / (nc - 1) as f64).hypot((hi[1] - lo[1]) / (nc - 1) as f64);
+        let symmetric = match space {
+            Space::Disk { .. } => true,
+            Space::Rect { lo, hi, .. } => {
+                (0..2).all(|k| (lo[k] + hi[k]).abs() <= 1e-12 * (hi[k] - lo[k]).abs().max(1e-12))
+            }
+        };
+        let mut reps: Vec<(usize, usize)> = Vec::new();
+        let mut image_of = Vec::with_capacity(pairs.len());
+        let probe = Pose::new(0.1, 0.2);
+        for &p in &pairs {
+            let images = orbit(p, probe);
+            let found = symmetric
+                .then(|| {
+                    reps.iter().enumerate().find_map(|(r, &rep)| {
+                        orbit(rep, probe)
+                            .iter()
+                            .position(|(q, _)| *q == p)
+                            .map(|k| (r, k))
+                    })
+                })
+                .flatten();
+            match found {
+                Some(f) if images.iter().all(|(q, _)| pairs.contains(q)) => image_of.push(f),
+                _ => {
+                    image_of.push((reps.len(), 0));
+                    reps.push(p);
+                }
+            }
+        }
         ClearanceSearch {
             space,
             points,
@@ -142,6 +177,8 @@ impl ClearanceSearch {
             pairs,
             coarse,
             coarse_spacing_rad,
+            reps,
+            image_of,
         }
     }
 
@@ -161,8 +198,34 @@ impl ClearanceSearch {
     /// Every pair's least clearance, refined where it may come below `threshold` [m]; the
     /// others carry their sweep value (above `threshold` wherever the pose goes).
     pub fn search(&self, design: &Design, threshold: f64) -> Vec<PairMinimum> {
+        let reps = self.search_pairs(design, threshold, &self.reps);
+        self.pairs
+            .iter()
+            .zip(&self.image_of)
+            .map(|(&p, &(r, k))| {
+                let m = reps[r];
+                PairMinimum {
+                    pair: p,
+                    pose: orbit(m.pair, m.pose)[k].1,
+                    ..m
+                }
+            })
+            .collect()
+    }
+
+    /// Whether `pair` is searched for itself (not as the mirror image of another).
+    pub fn is_representative(&self, pair: (usize, usize)) -> bool {
+        self.reps.contains(&pair)
+    }
+
+    fn search_pairs(
+        &self,
+        design: &Design,
+        threshold: f64,
+        pairs: &[(usize, usize)],
+    ) -> Vec<PairMinimum> {
         let solids = Solids::new(design);
-        let np = self.pairs.len();
+        let np = pairs.len();
         let mut best = vec![(f64::INFINITY, 0usize); np];
         // between samples a clearance falls by at most reach * spacing
         let reach = solids.reach();
@@ -178,7 +241,7 @@ impl ClearanceSearch {
             let coarse = &self.coarse;
             let slack = 2.0 * reach * self.coarse_spacing_rad;
             let placed: Vec<[Obb; 23]> = coarse.iter().map(|p| solids.at(*p)).collect();
-            self.pairs
+            pairs
                 .iter()
                 .map(|&(i, j)| {
                     placed
@@ -189,7 +252,7 @@ impl ClearanceSearch {
         };
         for (k, (_, pose, _)) in self.points.iter().enumerate() {
             let boxes = solids.at(*pose);
-            for (q, &(i, j)) in self.pairs.iter().enumerate() {
+            for (q, &(i, j)) in pairs.iter().enumerate() {
                 if far[q] {
                     continue;
                 }
@@ -200,7 +263,7 @@ impl ClearanceSearch {
             }
         }
         let mut out = Vec::with_capacity(np);
-        for (q, &p) in self.pairs.iter().enumerate() {
+        for (q, &p) in pairs.iter().enumerate() {
             let (c, k) = best[q];
             if !c.is_finite() {
                 // never below the limit at any sample: above the threshold everywhere

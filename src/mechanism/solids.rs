@@ -137,6 +137,45 @@ pub fn pair_name(p: (usize, usize)) -> String {
     format!("{} / {}", MEMBERS[p.0], MEMBERS[p.1])
 }
 
+/// The mechanism's two mirror symmetries (every design is symmetric: one section per group):
+/// `y -> -y` maps the members so with `theta1 -> -theta1`, `x -> -x` with `theta2 -> -theta2`.
+/// Index `[0]` is the y mirror, `[1]` the x mirror.
+const MIRROR: [[usize; 23]; 2] = [
+    [
+        0, 1, 2, 3, 4, 6, 5, // A: the crossbar halves swap
+        10, 9, 8, 7, 14, 13, 12, 11, // B: 21<->25, 22<->24, 26<->28
+        19, 20, 17, 18, 15, 16, 21, 22, // links 1 <-> 3
+    ],
+    [
+        3, 2, 1, 0, 4, 5, 6, // A: 11<->15, 12<->14
+        14, 13, 12, 11, 10, 9, 8, 7, // B: 22<->28, 23<->27, 24<->26
+        15, 16, 21, 22, 19, 20, 17, 18, // links 2 <-> 4
+    ],
+];
+
+/// A pair mirrored by `MIRROR[k]`, as `(low, high)`.
+pub fn mirror_pair(p: (usize, usize), k: usize) -> (usize, usize) {
+    let (a, b) = (MIRROR[k][p.0], MIRROR[k][p.1]);
+    (a.min(b), a.max(b))
+}
+
+/// A pose mirrored with `MIRROR[k]`.
+pub fn mirror_pose(pose: Pose, k: usize) -> Pose {
+    if k == 0 {
+        Pose::new(-pose.theta1, pose.theta2)
+    } else {
+        Pose::new(pose.theta1, -pose.theta2)
+    }
+}
+
+/// The images of a pair and a pose under the symmetry group (identity, y, x, both mirrors).
+pub fn orbit(p: (usize, usize), pose: Pose) -> [((usize, usize), Pose); 4] {
+    let y = (mirror_pair(p, 0), mirror_pose(pose, 0));
+    let x = (mirror_pair(p, 1), mirror_pose(pose, 1));
+    let xy = (mirror_pair(y.0, 1), mirror_pose(y.1, 1));
+    [(p, pose), y, x, xy]
+}
+
 /// The members of one design at the home pose, in their components' frames.
 #[derive(Clone, Debug)]
 pub struct Solids {
@@ -220,6 +259,20 @@ impl Solids {
                 let r = if i % 2 == 0 { ra } else { rb };
                 (Matrix3::identity(), r * self.b_home[i] - self.b_home[i])
             }
+        }
+    }
+
+    /// Every member at the home pose, in its component's frame.
+    pub fn home(&self) -> &[Obb; 23] {
+        &self.home
+    }
+
+    /// Whether member `m` (a link) hangs from a joint point that differs from `other`'s
+    /// (a link's motion at a pose follows its `B_i`).
+    pub fn joint_moved(&self, other: &Solids, m: usize) -> bool {
+        match component(m) {
+            Component::Link(i) => self.b_home[(i - 1) as usize] != other.b_home[(i - 1) as usize],
+            _ => false,
         }
     }
 
@@ -327,6 +380,49 @@ mod tests {
                     "{}: {c}",
                     pair_name((cross, side))
                 );
+            }
+        }
+    }
+
+    /// The mirrors map the mechanism into itself: every candidate pair's clearance at a pose
+    /// equals its mirror image's at the mirrored pose (a design with unequal sections per
+    /// group cannot be expressed, so every design is symmetric).
+    #[test]
+    fn mirrored_pairs_at_mirrored_poses_are_equally_clear() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut d = Design::default();
+        d.set("a_cross.w", 0.066).unwrap();
+        d.set("r1", 0.07).unwrap();
+        let s = Solids::new(&d);
+        let pairs = candidate_pairs();
+        for _ in 0..30 {
+            let pose = Pose::new(rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
+            for &p in &pairs {
+                let c = s.pair_clearance(p, pose);
+                for (q, qp) in orbit(p, pose) {
+                    assert!(pairs.contains(&q), "{} -> {}", pair_name(p), pair_name(q));
+                    let cq = s.pair_clearance(q, qp);
+                    assert!(
+                        (c - cq).abs() < 1e-12,
+                        "{} {c} vs {} {cq}",
+                        pair_name(p),
+                        pair_name(q)
+                    );
+                }
+            }
+        }
+        // the group is a group: each mirror is an involution
+        for k in 0..2 {
+            for m in 0..23 {
+                assert_eq!(MIRROR[k][MIRROR[k][m]], m);
+                let same_kind = matches!(
+                    (component(m), component(MIRROR[k][m])),
+                    (Component::A, Component::A)
+                        | (Component::B, Component::B)
+                        | (Component::Link(_), Component::Link(_))
+                );
+                assert!(same_kind, "{}", MEMBERS[m]);
             }
         }
     }

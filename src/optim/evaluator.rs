@@ -294,13 +294,13 @@ impl<'a> Evaluator<'a> {
                 ));
             }
         }
-        if let Some(r) = self
+        if let Some(v) = self
             .problem
-            .explicit_rows(x)
-            .iter()
-            .find(|r| !(r.value >= -EXPLICIT_TOL))
+            .explicit_values(x)
+            .into_iter()
+            .find(|v| !(*v >= -EXPLICIT_TOL))
         {
-            return Some(format!("explicit constraint violated: {} < 0", r.value));
+            return Some(format!("explicit constraint violated: {v} < 0"));
         }
         None
     }

@@ -142,6 +142,11 @@ pub trait Problem: Sync {
     fn explicit_rows(&self, _x: &[f64]) -> Vec<ExplicitRow> {
         vec![]
     }
+    /// The values of [`Problem::explicit_rows`] alone (what feasibility tests need; override
+    /// where the gradients cost more than the values).
+    fn explicit_values(&self, x: &[f64]) -> Vec<f64> {
+        self.explicit_rows(x).into_iter().map(|r| r.value).collect()
+    }
     /// The exact test of the explicit constraints over their whole set (for a clearance: the
     /// whole workspace): `Err` says which is broken and by how much. Probes may break it;
     /// a design that does is infeasible. Default: always met.

@@ -53,6 +53,11 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
         out.evaluations,
         out.status
     ));
+    let c = out.problem.clearance.cost();
+    ctx.monitor.note(&format!(
+        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s",
+        c.searches, c.search_s, c.row_calls, c.rows_s
+    ));
     // The comparison run: run index after the refinement rounds.
     let slenderness_variant = match o.compare_slenderness {
         Some(s) if !interrupted => {

@@ -98,6 +98,15 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
         all.extend(own);
     }
     let interrupted = ctx.interrupted();
+    let c = base_problem.clearance.cost();
+    ctx.monitor.note(&format!(
+        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s ({:.1} s for all caps)",
+        c.searches,
+        c.search_s,
+        c.row_calls,
+        c.rows_s,
+        t0.elapsed().as_secs_f64()
+    ));
     let mut front = non_dominated(runs.iter().filter_map(|r| r.best.clone()).collect());
     // The frequency each front point holds over the continuous workspace (for the worst-case
     // objective, whose value the grid can overstate).
