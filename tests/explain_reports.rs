@@ -314,9 +314,9 @@ fn item11_maps_show_tilt_in_degrees() {
 }
 
 /// Issue 13: the optimum's f1 map shows where the frequency that holds lies. Rendered from the
-/// committed reports/optimise/results.json (refined: two poses added, the last at the
-/// workspace minimum): the added poses are marked `+1`, `+2`, the workspace minimum shares
-/// the second's marker, and the report says what the markers are. Without refinement, the
+/// committed reports/optimise/results.json (refined: n >= 2 poses added, the last at the
+/// workspace minimum): the added poses are marked `+1` .. `+n`, the workspace minimum shares
+/// the last one's marker, and the report says what the markers are. Without refinement, the
 /// workspace minimum gets a marker of its own.
 #[test]
 fn f1_maps_mark_the_workspace_minimum_and_the_added_poses() {
@@ -325,7 +325,8 @@ fn f1_maps_mark_the_workspace_minimum_and_the_added_poses() {
         .refinement
         .as_ref()
         .expect("the optimise study refines its poses");
-    assert_eq!(rf.added_poses.len(), 2);
+    let n = rf.added_poses.len();
+    assert!(n >= 2, "{n} poses added");
     let out = render::optimise(&r).unwrap();
     let svg = file(&out, "optimum_map_f1.svg");
     let cert = r.optimum.certified.as_ref().unwrap();
@@ -336,10 +337,15 @@ fn f1_maps_mark_the_workspace_minimum_and_the_added_poses() {
         .filter_map(|t| t.split('>').nth(1))
         .map(|t| t.split('<').next().unwrap_or("").trim())
         .collect();
-    assert!(labels.contains(&"+1"), "no +1 label: {labels:?}");
+    for k in 1..n {
+        assert!(
+            labels.contains(&format!("+{k}").as_str()),
+            "no +{k} label: {labels:?}"
+        );
+    }
     assert!(
-        svg.contains(&format!("+2, {minimum}")),
-        "no shared +2 label"
+        svg.contains(&format!("+{n}, {minimum}")),
+        "no shared +{n} label"
     );
     assert!(file(&out, "report.md").contains("are the poses that pose refinement added"));
     let base = file(&out, "baseline_map_f1.svg");

@@ -13,9 +13,17 @@ use std::time::{Duration, Instant};
 
 const STUDY: &str = "tests/studies/resume.toml";
 
+/// Record rows of a history (the header and the solver's `# run N: ...` event lines not
+/// counted: a resumed run may repeat an event line of the round it resumes in, which is no
+/// evaluation).
 fn rows(dir: &Path) -> usize {
     std::fs::read_to_string(dir.join("history.csv"))
-        .map(|s| s.lines().count().saturating_sub(1))
+        .map(|s| {
+            s.lines()
+                .filter(|l| !l.starts_with('#'))
+                .count()
+                .saturating_sub(1)
+        })
         .unwrap_or(0)
 }
 

@@ -357,6 +357,11 @@ impl<'a> Evaluator<'a> {
         if r.was_evaluated() {
             self.evaluations += 1;
             self.problem.learn(&r.x);
+        } else {
+            // A screened record: the first session screened it, and the problem may have
+            // learnt from that test (`Problem::explicit_check`); screening it again here
+            // keeps a resumed run's problem where the first session's was.
+            let _ = self.screen(&r.x);
         }
         self.next_id = self.next_id.max(r.id + 1);
         let i = self.history.len();
