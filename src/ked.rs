@@ -53,10 +53,12 @@ pub struct ClearanceConstraint {
     pub search: ClearanceSearch,
     /// (pair, pose) rows, in the order learnt.
     critical: Mutex<Vec<((usize, usize), Pose)>>,
-    memo: Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>,
+    /// (shared with its fresh copies: a design's search does not depend on what was learnt)
+    memo: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
     /// What the constraint has cost: workspace searches and their nanoseconds, row
     /// evaluations and theirs ([`ClearanceConstraint::cost`]).
-    spent: [std::sync::atomic::AtomicU64; 4],
+    /// (shared with its fresh copies: a study's cost adds up over its runs)
+    spent: Arc<[std::sync::atomic::AtomicU64; 4]>,
 }
 
 /// What a run's clearance constraint cost.
@@ -84,8 +86,22 @@ impl ClearanceConstraint {
             floor,
             search,
             critical: Mutex::new(Vec::new()),
-            memo: Mutex::new(HashMap::new()),
+            memo: Arc::new(Mutex::new(HashMap::new())),
             spent: Default::default(),
+        }
+    }
+
+    /// The same constraint with nothing learnt (its memo of searched designs kept: a design's
+    /// search does not depend on what was learnt). Every run starts from this, so a run's rows
+    /// come from its own history alone (and a solvers study's runs do not depend on their
+    /// order).
+    pub fn fresh(&self) -> Self {
+        ClearanceConstraint {
+            floor: self.floor,
+            search: self.search.clone(),
+            critical: Mutex::new(Vec::new()),
+            memo: self.memo.clone(),
+            spent: self.spent.clone(),
         }
     }
 
@@ -169,7 +185,8 @@ impl ClearanceConstraint {
         }
     }
 
-    /// The rows at the learnt poses, with central-difference gradients in `keys`.
+    /// The rows at the learnt poses, with one-sided-difference gradients in `keys` where
+    /// `gradients` (timed into [`ClearanceConstraint::cost`]).
     fn rows(
         &self,
         x: &[f64],
@@ -180,7 +197,6 @@ impl ClearanceConstraint {
         let t0 = std::time::Instant::now();
         let r = self.rows_inner(x, design, keys, gradients);
         self.spend(1, t0);
-
         r
     }
     fn rows_inner(
@@ -300,6 +316,14 @@ impl KedProblem {
                 ClearanceSearch::new(&study.workspace),
             )),
         }
+    }
+
+    /// The problem with a clearance constraint that has learnt nothing yet
+    /// ([`ClearanceConstraint::fresh`]).
+    pub fn with_fresh_rows(&self) -> Self {
+        let mut p = self.clone();
+        p.clearance = Arc::new(self.clearance.fresh());
+        p
     }
 
     /// The least clearance of the design at `x` over the continuous workspace, with its pair

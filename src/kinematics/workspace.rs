@@ -167,6 +167,18 @@ mod tests {
     }
 }
 
+/// The eight poll directions of the workspace searches' compass (axes, then diagonals).
+pub const COMPASS_DIRS: [[f64; 2]; 8] = [
+    [1.0, 0.0],
+    [-1.0, 0.0],
+    [0.0, 1.0],
+    [0.0, -1.0],
+    [1.0, 1.0],
+    [-1.0, -1.0],
+    [1.0, -1.0],
+    [-1.0, 1.0],
+];
+
 /// The workspace in the coordinates its continuous searches run in (the certified f1, the
 /// least clearance): the cone as the disk of tool-axis projections `(w_x, w_y)`, the box in
 /// `(theta1, theta2)`.

@@ -17,7 +17,7 @@
 //! wherever that could bring a pair below the threshold.
 
 use crate::geometry::{signed_distance_below, Obb};
-use crate::kinematics::workspace::Space;
+use crate::kinematics::workspace::{Space, COMPASS_DIRS};
 use crate::kinematics::{Pose, Workspace};
 
 use super::solids::{orbit, rule_pairs, Solids};
@@ -327,21 +327,11 @@ impl ClearanceSearch {
         stop: f64,
         rate: f64,
     ) -> (f64, [f64; 2]) {
-        const DIRS: [[f64; 2]; 8] = [
-            [1.0, 0.0],
-            [-1.0, 0.0],
-            [0.0, 1.0],
-            [0.0, -1.0],
-            [1.0, 1.0],
-            [-1.0, -1.0],
-            [1.0, -1.0],
-            [-1.0, 1.0],
-        ];
         let mut h = self.step;
         for _ in 0..=SHRINKS {
             for _ in 0..MOVES {
                 let mut next: Option<(f64, [f64; 2])> = None;
-                for d in DIRS {
+                for d in COMPASS_DIRS {
                     let v = self.space.project([u[0] + h[0] * d[0], u[1] + h[1] * d[1]]);
                     if v == u {
                         continue;

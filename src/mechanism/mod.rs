@@ -55,6 +55,36 @@ pub struct Mechanism {
     pub named: Vec<(u32, usize)>,
 }
 
+/// Component A's nodes at home (docs/model.md Sect. 2), paper numbers 11..18.
+pub fn home_nodes_a(d: &Design) -> [(u32, Vector3<f64>); 8] {
+    let (xa, ha, r1) = (d.x_a(), d.h_a, d.r1);
+    [
+        (11, Vector3::new(xa, 0.0, 0.0)),
+        (12, Vector3::new(xa, 0.0, -ha)),
+        (13, Vector3::new(0.0, 0.0, -ha)),
+        (14, Vector3::new(-xa, 0.0, -ha)),
+        (15, Vector3::new(-xa, 0.0, 0.0)),
+        (16, Vector3::zeros()),
+        (17, Vector3::new(0.0, -r1, 0.0)),
+        (18, Vector3::new(0.0, r1, 0.0)),
+    ]
+}
+
+/// Component B's nodes at home (docs/model.md Sect. 2), paper numbers 21..28.
+pub fn home_nodes_b(d: &Design) -> [(u32, Vector3<f64>); 8] {
+    let (r2, hb) = (d.r2, d.h_b());
+    [
+        (21, Vector3::new(0.0, hb, 0.0)),
+        (22, Vector3::new(-r2, hb, 0.0)),
+        (23, Vector3::new(-r2, 0.0, 0.0)),
+        (24, Vector3::new(-r2, -hb, 0.0)),
+        (25, Vector3::new(0.0, -hb, 0.0)),
+        (26, Vector3::new(r2, -hb, 0.0)),
+        (27, Vector3::new(r2, 0.0, 0.0)),
+        (28, Vector3::new(r2, hb, 0.0)),
+    ]
+}
+
 /// Build the `seed-2015` frame. `model.mesh` splits every segment into that many elements
 /// (1 = the paper's model, 121 generalized coordinates); every element has the beam theory
 /// `model.beam` (a bare mesh count: Euler-Bernoulli, [`ModelSpec`]).
@@ -76,17 +106,7 @@ pub fn build(
 
     // Actuated component A: a U-yoke under O, rotated by Rx(theta1) about the x axis.
     let ra = rx(pose.theta1);
-    let (xa, ha, r1) = (d.x_a(), d.h_a, d.r1);
-    let a_home = [
-        (11, Vector3::new(xa, 0.0, 0.0)),
-        (12, Vector3::new(xa, 0.0, -ha)),
-        (13, Vector3::new(0.0, 0.0, -ha)),
-        (14, Vector3::new(-xa, 0.0, -ha)),
-        (15, Vector3::new(-xa, 0.0, 0.0)),
-        (16, Vector3::zeros()),
-        (17, Vector3::new(0.0, -r1, 0.0)),
-        (18, Vector3::new(0.0, r1, 0.0)),
-    ];
+    let a_home = home_nodes_a(d);
     let na: Vec<usize> = a_home
         .iter()
         .map(|&(id, p)| {
@@ -110,17 +130,7 @@ pub fn build(
 
     // Actuated component B: a flat rectangular ring in z = 0, rotated by Ry(theta2).
     let rb = ry(pose.theta2);
-    let (r2, hb) = (d.r2, d.h_b());
-    let b_home = [
-        (21, Vector3::new(0.0, hb, 0.0)),
-        (22, Vector3::new(-r2, hb, 0.0)),
-        (23, Vector3::new(-r2, 0.0, 0.0)),
-        (24, Vector3::new(-r2, -hb, 0.0)),
-        (25, Vector3::new(0.0, -hb, 0.0)),
-        (26, Vector3::new(r2, -hb, 0.0)),
-        (27, Vector3::new(r2, 0.0, 0.0)),
-        (28, Vector3::new(r2, hb, 0.0)),
-    ];
+    let b_home = home_nodes_b(d);
     let nb: Vec<usize> = b_home
         .iter()
         .map(|&(id, p)| {

@@ -186,29 +186,9 @@ pub struct Solids {
 
 impl Solids {
     pub fn new(d: &Design) -> Self {
-        let v = Vector3::new;
         let (x, y) = (Vector3::x(), Vector3::y());
-        let (xa, ha, r1, r2, hb) = (d.x_a(), d.h_a, d.r1, d.r2, d.h_b());
-        let a = [
-            v(xa, 0.0, 0.0),
-            v(xa, 0.0, -ha),
-            v(0.0, 0.0, -ha),
-            v(-xa, 0.0, -ha),
-            v(-xa, 0.0, 0.0),
-            v(0.0, 0.0, 0.0),
-            v(0.0, -r1, 0.0),
-            v(0.0, r1, 0.0),
-        ];
-        let b = [
-            v(0.0, hb, 0.0),
-            v(-r2, hb, 0.0),
-            v(-r2, 0.0, 0.0),
-            v(-r2, -hb, 0.0),
-            v(0.0, -hb, 0.0),
-            v(r2, -hb, 0.0),
-            v(r2, 0.0, 0.0),
-            v(r2, hb, 0.0),
-        ];
+        let a = super::home_nodes_a(d).map(|n| n.1);
+        let b = super::home_nodes_b(d).map(|n| n.1);
         let prism = |p: Vector3<f64>, q: Vector3<f64>, s: crate::fe::Rect, w: Vector3<f64>| {
             Obb::prism(p, q, s.w, s.h, w)
         };

@@ -20,7 +20,7 @@
 use crate::analysis::{init_threads, model_frequencies_on, AnalysisError, FastModel, WARM_CHAIN};
 use crate::exec::Executor;
 use crate::kinematics::workspace::Sample;
-use crate::kinematics::workspace::Space;
+use crate::kinematics::workspace::{Space, COMPASS_DIRS};
 use crate::kinematics::{Pose, Workspace};
 use crate::mechanism::{Design, ModelSpec};
 use crate::results::{CertifiedMinimum, PoseAt};
@@ -84,19 +84,9 @@ impl Search<'_> {
     /// Compass search inside the workspace from `u` (f1 there `f`).
     fn interior(&mut self, mut u: [f64; 2], mut f: f64) -> Result<(), AnalysisError> {
         let mut h = self.space.step();
-        const DIRS: [[f64; 2]; 8] = [
-            [1.0, 0.0],
-            [-1.0, 0.0],
-            [0.0, 1.0],
-            [0.0, -1.0],
-            [1.0, 1.0],
-            [-1.0, -1.0],
-            [1.0, -1.0],
-            [-1.0, 1.0],
-        ];
         for _ in 0..=SHRINKS {
             for _ in 0..MOVES {
-                let polls: Vec<[f64; 2]> = DIRS
+                let polls: Vec<[f64; 2]> = COMPASS_DIRS
                     .iter()
                     .map(|d| self.space.project([u[0] + h[0] * d[0], u[1] + h[1] * d[1]]))
                     .filter(|&v| v != u)

@@ -101,6 +101,9 @@ pub fn run_solver(
     label: &str,
 ) -> RunOutput {
     let t = Instant::now();
+    // the run's rows of explicit constraints come from its own history (prior records included)
+    let fresh = problem.with_fresh_rows();
+    let problem = &fresh;
     let base: usize = prior.iter().filter(|r| r.was_evaluated()).count();
     // (a record of this run index evaluated on another pose set cannot be this run's)
     let cached: Vec<Record> = replayed
