@@ -85,6 +85,32 @@ pub fn home_nodes_b(d: &Design) -> [(u32, Vector3<f64>); 8] {
     ]
 }
 
+/// Component A's elements at home as (node, node, section, width direction), node indices
+/// into [`home_nodes_a`]: arms, base, post, crossbar halves (docs/model.md Sect. 2, 3).
+pub fn beams_a(d: &Design) -> [(usize, usize, crate::fe::Rect, Vector3<f64>); 7] {
+    let (x, y) = (Vector3::x(), Vector3::y());
+    [
+        (0, 1, d.a_arm, y),
+        (1, 2, d.a_base, y),
+        (2, 3, d.a_base, y),
+        (3, 4, d.a_arm, y),
+        (2, 5, d.a_post, y),
+        (5, 6, d.a_cross, x),
+        (5, 7, d.a_cross, x),
+    ]
+}
+
+/// Section and width direction of B's element `k` (node k to node k + 1 of
+/// [`home_nodes_b`]): e1, e4, e5, e8 run along x (short sides, width in plane along y); the
+/// others along y.
+pub fn section_b(d: &Design, k: usize) -> (crate::fe::Rect, Vector3<f64>) {
+    if matches!(k, 0 | 3 | 4 | 7) {
+        (d.b_short, Vector3::y())
+    } else {
+        (d.b_long, Vector3::x())
+    }
+}
+
 /// Build the `seed-2015` frame. `model.mesh` splits every segment into that many elements
 /// (1 = the paper's model, 121 generalized coordinates); every element has the beam theory
 /// `model.beam` (a bare mesh count: Euler-Bernoulli, [`ModelSpec`]).
@@ -115,16 +141,7 @@ pub fn build(
             n
         })
         .collect();
-    let a_beams = [
-        (0, 1, d.a_arm, y),
-        (1, 2, d.a_base, y),
-        (2, 3, d.a_base, y),
-        (3, 4, d.a_arm, y),
-        (2, 5, d.a_post, y),
-        (5, 6, d.a_cross, x),
-        (5, 7, d.a_cross, x),
-    ];
-    for (i, j, s, w) in a_beams {
+    for (i, j, s, w) in beams_a(d) {
         f.add_beam(na[i], na[j], s, mat, ra * w);
     }
 
@@ -140,9 +157,7 @@ pub fn build(
         })
         .collect();
     for k in 0..8 {
-        // e1, e4, e5, e8 run along x (short sides, width in plane along y); the others along y.
-        let short = matches!(k, 0 | 3 | 4 | 7);
-        let (s, w) = if short { (d.b_short, y) } else { (d.b_long, x) };
+        let (s, w) = section_b(d, k);
         f.add_beam(nb[k], nb[(k + 1) % 8], s, mat, rb * w);
     }
 

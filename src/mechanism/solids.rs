@@ -193,21 +193,12 @@ impl Solids {
             Obb::prism(p, q, s.w, s.h, w)
         };
         let mut home = Vec::with_capacity(23);
-        // component A (mechanism::build's a_beams, same order)
-        for (i, j, s, w) in [
-            (0, 1, d.a_arm, y),
-            (1, 2, d.a_base, y),
-            (2, 3, d.a_base, y),
-            (3, 4, d.a_arm, y),
-            (2, 5, d.a_post, y),
-            (5, 6, d.a_cross, x),
-            (5, 7, d.a_cross, x),
-        ] {
+        // the elements of mechanism::build, same order
+        for (i, j, s, w) in super::beams_a(d) {
             home.push(prism(a[i], a[j], s, w));
         }
         for k in 0..8 {
-            let short = matches!(k, 0 | 3 | 4 | 7);
-            let (s, w) = if short { (d.b_short, y) } else { (d.b_long, x) };
+            let (s, w) = super::section_b(d, k);
             home.push(prism(b[k], b[(k + 1) % 8], s, w));
         }
         let b_home = [a[6], b[2], a[7], b[6]];
