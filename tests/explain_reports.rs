@@ -248,14 +248,14 @@ fn item11_maps_ratio_pareto_legend_and_whole_sha() {
     p.cloud_over_cap = Some(7);
     let svg = file(&render::pareto(&p).unwrap(), "pareto.svg");
     assert!(
-        svg.contains("7 over their run&apos;s cap") || svg.contains("7 over their run's cap"),
+        svg.contains("7 infeasible in their run: over its cap or colliding"),
         "legend"
     );
     // An older results.json does not count them: the legend still says some are over.
     p.cloud_over_cap = None;
     let svg = file(&render::pareto(&p).unwrap(), "pareto.svg");
     assert!(
-        svg.contains("some over their run"),
+        svg.contains("some infeasible in their run"),
         "legend of an old results.json"
     );
 }

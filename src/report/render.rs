@@ -866,9 +866,9 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         "pareto",
         plots::pareto_plot(&plot).map_err(|e| RenderError::plot("pareto", e))?,
     );
-    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it fitted the cap of the run that evaluated it ({}: the solver probes beyond the cap on purpose). Blue: the front. Red star: the study design (the paper's Table 1 in `studies/pareto.toml`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n", match r.cloud_over_cap {
-        Some(k) => format!("{k} of {} did not", r.cloud.len()),
-        None => "some did not; this results.json does not say how many".into(),
+    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it was feasible in the run that evaluated it ({}: the solver probes beyond the mass cap and the clearance on purpose). Blue: the front. Red star: the study design (the paper's Table 1 in `studies/pareto.toml`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n", match r.cloud_over_cap {
+        Some(k) => format!("{k} of {} were not: over the cap or colliding", r.cloud.len()),
+        None => "some were not; this results.json does not say how many".into(),
     }));
     md.push_str("\n## Front points\n\n");
     let keys: Vec<String> = r

@@ -38,8 +38,12 @@ impl Pareto {
     /// The legend entry of the evaluated designs.
     pub fn evaluated_legend(&self, n: usize) -> String {
         match self.over_cap {
-            Some(k) => format!("evaluated designs ({n}; {k} over their run's cap)"),
-            None => format!("evaluated designs ({n}; some over their run's cap)"),
+            Some(k) => format!(
+                "evaluated designs ({n}; {k} infeasible in their run: over its cap or colliding)"
+            ),
+            None => format!(
+                "evaluated designs ({n}; some infeasible in their run: over its cap or colliding)"
+            ),
         }
     }
 }
