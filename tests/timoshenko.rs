@@ -687,7 +687,12 @@ proptest! {
         for e in &ev[..6] {
             prop_assert!(e.abs() < 1e-11 * top, "{ev:?}");
         }
-        prop_assert!(ev[6] > 1e-9 * top, "{ev:?}");
+        // The seventh is elastic, well clear of the six zeros' rounding. Not a fixed fraction of
+        // the largest: a short stubby element's torsion, GJ L in these units, can be 2e-11 of
+        // its axial EA / L (l = 5 mm, sides 5 mm, E = 1 GPa, G = 0.2 E), which a bound of
+        // 1e-9 * top refused (CI found it at random).
+        let zeros = ev[..6].iter().fold(0.0f64, |a, e| a.max(e.abs())).max(1e-16 * top);
+        prop_assert!(ev[6] > 1e4 * zeros, "{ev:?}");
         let em = sym_eigs(&scaled(&local_mass_for(t, &m, &s, l), l));
         prop_assert!(em[0] > 1e-10 * em[11], "{em:?}");
     }
