@@ -55,11 +55,20 @@ pub struct ClearanceConstraint {
     critical: Mutex<Vec<((usize, usize), Pose)>>,
     /// (shared with its fresh copies: a design's search does not depend on what was learnt)
     memo: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
+    /// The last rows asked for: (x, with gradients, rows learnt then, rows). The solver asks
+    /// for the same point's rows several times a step (each SQP iteration from the centre,
+    /// each restoration).
+    row_memo: Mutex<std::collections::VecDeque<RowMemo>>,
     /// What the constraint has cost: workspace searches and their nanoseconds, row
     /// evaluations and theirs ([`ClearanceConstraint::cost`]).
     /// (shared with its fresh copies: a study's cost adds up over its runs)
     spent: Arc<[std::sync::atomic::AtomicU64; 4]>,
 }
+
+type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
+
+/// Rows memoised (the last points asked for).
+const ROW_MEMO: usize = 8;
 
 /// What a run's clearance constraint cost.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,6 +96,7 @@ impl ClearanceConstraint {
             search,
             critical: Mutex::new(Vec::new()),
             memo: Arc::new(Mutex::new(HashMap::new())),
+            row_memo: Mutex::new(Default::default()),
             spent: Default::default(),
         }
     }
@@ -101,6 +111,7 @@ impl ClearanceConstraint {
             search: self.search.clone(),
             critical: Mutex::new(Vec::new()),
             memo: self.memo.clone(),
+            row_memo: Mutex::new(Default::default()),
             spent: self.spent.clone(),
         }
     }
@@ -194,9 +205,25 @@ impl ClearanceConstraint {
         keys: &[&'static str],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
+        let key = crate::optim::evaluator::cache_key(x);
+        let learnt = self.critical.lock().expect("rows").len();
+        if let Some(hit) = self
+            .row_memo
+            .lock()
+            .expect("row memo")
+            .iter()
+            .find(|m| m.0 == key && m.1 == gradients && m.2 == learnt)
+        {
+            return hit.3.clone();
+        }
         let t0 = std::time::Instant::now();
         let r = self.rows_inner(x, design, keys, gradients);
         self.spend(1, t0);
+        let mut memo = self.row_memo.lock().expect("row memo");
+        if memo.len() >= ROW_MEMO {
+            memo.pop_front();
+        }
+        memo.push_back((key, gradients, learnt, r.clone()));
         r
     }
     fn rows_inner(

@@ -185,6 +185,7 @@ fn cpu_model() -> String {
 
 pub fn bench(
     study: &Study,
+    solver_study: Option<&Study>,
     json_out: bool,
     out: Option<PathBuf>,
     exec: &Executor,
@@ -337,6 +338,13 @@ pub fn bench(
         grid_rows.push((g, ps.len(), a, b, st));
     }
 
+    // The solver's own cost (issue 19): the optimise study's run replayed from its history,
+    // and the synthetic max-min at n = 17 and n = 50.
+    let solver_j = match solver_study {
+        Some(os) => Some(solver_section(os, exec)?),
+        None => None,
+    };
+
     let (n1, u1) = (mesh_rows[0].1 as f64, mesh_rows[0].2);
     let (n8, u8) = (mesh_rows[3].1 as f64, mesh_rows[3].2);
     let mesh_exponent = (u8 / u1).ln() / (n8 / n1).ln();
@@ -382,8 +390,24 @@ pub fn bench(
             format!("t ~ n^{mesh_exponent:.2}"),
         ),
     ];
+    let mut targets = targets;
+    if let Some(sj) = &solver_j {
+        let (se, me) = (f(&sj["solver_ms_per_evaluation"]), f(&sj["model_ms_per_evaluation"]));
+        targets.push((
+            "solver time per evaluation <= the model's (optimise study, replayed)",
+            se <= me,
+            format!("{se:.3} ms vs {me:.3} ms ({:.2}x)", se / me),
+        ));
+        let it50 = f(&sj["synthetic"][1]["ms_per_iteration"]);
+        targets.push((
+            "solver iteration at n = 50 < 20 ms (synthetic max-min of 50 quadratics)",
+            it50 < 20.0,
+            format!("{it50:.2} ms"),
+        ));
+    }
     let j = json!({
         "study": study.name(),
+        "solver": solver_j,
         "n": n,
         "poses": poses.len(),
         "nev": nev,
@@ -580,6 +604,9 @@ fn markdown(
         f(&ph["assembly"]),
         f(&ph["solve"])
     );
+    if let Some(sv) = j.get("solver").filter(|v| !v.is_null()) {
+        s += &solver_markdown(sv);
+    }
     s += "## Scaling with the mesh (elements per segment)\n\n| mesh | coordinates | fast [us/pose] | dense [us/pose] |\n|---:|---:|---:|---:|\n";
     for r in j["mesh_scaling"].as_array().unwrap() {
         s += &format!(
@@ -655,5 +682,103 @@ fn markdown(
         reps_design,
         j["runs_per_grid_row"]
     );
+    s
+}
+
+/// The solver-overhead section (issue 19): `run::overhead` on the optimise study, and the
+/// synthetic problem at n = 17 and 50.
+fn solver_section(os: &Study, exec: &Executor) -> Result<Value, CliError> {
+    const REPLAYS: usize = 5;
+    let o = exec
+        .install(|| crate::run::overhead::solver_overhead(os, exec, REPLAYS))
+        .map_err(rt)?;
+    eprintln!(
+        "solver `{}`: {} evaluations, {} iterations; run {:.2} s, solver alone {:.3} s ({:.3} ms/evaluation, clearance rows {:.3} s), model {:.3} s ({:.3} ms/evaluation){}",
+        os.name(),
+        o.evaluations,
+        o.iterations,
+        o.run_s,
+        o.solver_s,
+        o.solver_per_evaluation_ms(),
+        o.clearance_rows_s,
+        o.model_s,
+        o.model_per_evaluation_ms(),
+        if o.faithful { "" } else { "; the replay was NOT faithful" }
+    );
+    let tr = crate::optim::trust_region::TrustRegion::default();
+    let mut synth = Vec::new();
+    for (n, m) in [(17usize, 49usize), (50, 50)] {
+        let budget = 20 * (n + 1);
+        let (wall, iters, evals) = crate::run::overhead::synthetic_overhead(&tr, n, m, budget, REPLAYS);
+        let per_it = 1e3 * wall / iters.max(1) as f64;
+        eprintln!(
+            "solver, synthetic n = {n}, {m} poses: {evals} evaluations, {iters} iterations, {wall:.3} s ({per_it:.2} ms/iteration)"
+        );
+        synth.push(json!({"n": n, "poses": m, "budget": budget, "evaluations": evals,
+            "iterations": iters, "wall_s": wall, "ms_per_iteration": per_it}));
+    }
+    Ok(json!({
+        "study": os.name(),
+        "evaluations": o.evaluations,
+        "iterations": o.iterations,
+        "run_s": o.run_s,
+        "solver_s": o.solver_s,
+        "clearance_rows_s": o.clearance_rows_s,
+        "model_s": o.model_s,
+        "replays": o.replays,
+        "faithful": o.faithful,
+        "solver_ms_per_evaluation": o.solver_per_evaluation_ms(),
+        "model_ms_per_evaluation": o.model_per_evaluation_ms(),
+        "solver_ms_per_iteration": o.solver_per_iteration_ms(),
+        "synthetic": synth,
+    }))
+}
+
+fn solver_markdown(sv: &Value) -> String {
+    let mut s = String::new();
+    s += &format!(
+        "## The solver's own cost (issue 19)\n\n\
+         Study `{}`'s main run ({} evaluations, {} iterations; no refinement rounds or \
+         variants) replayed {} times with every evaluation served from its recorded history \
+         (`src/run/overhead.rs`), so that only the solver is timed; the model timed on the same \
+         designs one by one on the same executor. Medians.{}\n\n\
+         | quantity | solver | model |\n|---|---:|---:|\n\
+         | whole run [s] | {:.3} | {:.3} |\n\
+         | per evaluation [ms] | {:.3} | {:.3} |\n\
+         | per iteration [ms] | {:.3} | |\n\
+         | of the solver's time: the clearance rows it linearises [s] | {:.3} | |\n\n\
+         The first (real) run took {:.2} s.\n\n\
+         Synthetic max-min of quadratics (`optim::problems::synthetic`, evaluations cost \
+         microseconds, so the wall time is the solver's), default trust region, budget 20 (n + 1):\n\n\
+         | n | poses | evaluations | iterations | wall [s] | per iteration [ms] |\n|---:|---:|---:|---:|---:|---:|\n",
+        sv["study"].as_str().unwrap_or(""),
+        sv["evaluations"],
+        sv["iterations"],
+        sv["replays"],
+        if sv["faithful"].as_bool() == Some(true) {
+            ""
+        } else {
+            " **The replays did not end where the run did: the figures are not comparable.**"
+        },
+        f(&sv["solver_s"]),
+        f(&sv["model_s"]),
+        f(&sv["solver_ms_per_evaluation"]),
+        f(&sv["model_ms_per_evaluation"]),
+        f(&sv["solver_ms_per_iteration"]),
+        f(&sv["clearance_rows_s"]),
+        f(&sv["run_s"]),
+    );
+    for r in sv["synthetic"].as_array().into_iter().flatten() {
+        s += &format!(
+            "| {} | {} | {} | {} | {:.3} | {:.2} |\n",
+            r["n"],
+            r["poses"],
+            r["evaluations"],
+            r["iterations"],
+            f(&r["wall_s"]),
+            f(&r["ms_per_iteration"])
+        );
+    }
+    s += "\n";
     s
 }

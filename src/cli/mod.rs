@@ -111,6 +111,10 @@ pub enum Command {
         /// reports/performance.md).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also time the optimiser alone: this optimise study's run replayed from its own
+        /// history, beside the model's time for the same evaluations.
+        #[arg(long, value_name = "STUDY")]
+        solver: Option<PathBuf>,
     },
 }
 
@@ -177,8 +181,14 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             allow_other_study,
         } => check::check(&dir, &baseline, rtol, allow_other_study),
         Command::Report { dir } => run::rerender(&dir),
-        Command::Bench { study, json, out } => {
-            bench::bench(&Study::load(&study)?, json, out, &executor())
+        Command::Bench {
+            study,
+            json,
+            out,
+            solver,
+        } => {
+            let solver = solver.map(|p| Study::load(&p)).transpose()?;
+            bench::bench(&Study::load(&study)?, solver.as_ref(), json, out, &executor())
         }
         Command::Validate { study } => {
             let s = Study::load(&study)?;

@@ -99,7 +99,11 @@ fn spin_other_workers(limit: Duration, stop: impl Fn() -> bool + Send + Clone + 
             }
             let t = std::time::Instant::now();
             while !stop() && t.elapsed() < limit {
-                std::hint::spin_loop();
+                // work the pool has queued meanwhile (the solver's parallel model fits
+                // between two designs) is done here instead of waiting for this spinner
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::hint::spin_loop();
+                }
             }
         });
     }

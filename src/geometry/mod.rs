@@ -251,16 +251,24 @@ pub fn signed_distance(a: &Obb, b: &Obb) -> f64 {
 /// [`signed_distance`] if it is below `cut`, else `None`, found cheaply where it is not: the
 /// bounding spheres, then the separating-axis gap, bound the distance from below.
 pub fn signed_distance_below(a: &Obb, b: &Obb, cut: f64) -> Option<f64> {
-    if sphere_bound(a, b) >= cut {
-        return None;
+    signed_distance_or_bound(a, b, cut).ok()
+}
+
+/// [`signed_distance`] (`Ok`) if it is below `cut`; else (`Err`) a lower bound of it that is
+/// at least `cut`: the bounding spheres' distance or the separating-axis gap, whichever
+/// showed it. A sweep uses the bound to skip poses at which the pair cannot come below `cut`.
+pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> {
+    let sphere = sphere_bound(a, b);
+    if sphere >= cut {
+        return Err(sphere);
     }
     let (overlap, n, edges) = least_overlap_axis(a, b);
     if overlap >= 0.0 {
-        return (-overlap < cut).then_some(-overlap);
+        return if -overlap < cut { Ok(-overlap) } else { Err(-overlap) };
     }
     let gap = -overlap;
     if gap >= cut {
-        return None;
+        return Err(gap.max(sphere));
     }
     // Any pair of points bounds the distance from above and the gap from below: where the
     // support vertex of one box along the separating axis lies over the other's face, the
@@ -284,7 +292,11 @@ pub fn signed_distance_below(a: &Obb, b: &Obb, cut: f64) -> Option<f64> {
     } else {
         separated_distance(a, b)
     };
-    (d < cut).then_some(d)
+    if d < cut {
+        Ok(d)
+    } else {
+        Err(d)
+    }
 }
 
 /// The distance of two boxes known to be apart: vertex to box, edge to edge.

@@ -250,15 +250,38 @@ impl ClearanceSearch {
                 })
                 .collect()
         };
+        // A pair last seen at least `lb` apart at pose p0 cannot come below `cut` before its
+        // members have moved by lb - cut: each member follows one angle (A theta1, B theta2,
+        // a link its joint's) and moves by at most its reach times that angle's change. Such
+        // poses are skipped, and a member's box is placed only when a pair needs it.
+        let reach_of: Vec<(usize, f64)> = (0..23).map(|m| solids.member_reach(m)).collect();
+        let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
         for (k, (_, pose, _)) in self.points.iter().enumerate() {
-            let boxes = solids.at(*pose);
+            let (ra, rb) = Solids::rotations(*pose);
+            let mut boxes: [Option<Obb>; 23] = [None; 23];
+            let angle = [pose.theta1, pose.theta2];
             for (q, &(i, j)) in pairs.iter().enumerate() {
                 if far[q] {
                     continue;
                 }
                 let cut = best[q].0.min(limit);
-                if let Some(c) = below(&boxes[i], &boxes[j], cut) {
-                    best[q] = (c, k);
+                if let Some((lb, p0)) = seen[q] {
+                    let was = [p0.theta1, p0.theta2];
+                    let (ai, ri) = reach_of[i];
+                    let (aj, rj) = reach_of[j];
+                    let moved = ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
+                    if lb - moved >= cut {
+                        continue;
+                    }
+                }
+                let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, &ra, &rb));
+                let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, &ra, &rb));
+                match crate::geometry::signed_distance_or_bound(&bi, &bj, cut) {
+                    Ok(c) => {
+                        best[q] = (c, k);
+                        seen[q] = Some((c, *pose));
+                    }
+                    Err(lb) => seen[q] = Some((lb, *pose)),
                 }
             }
         }

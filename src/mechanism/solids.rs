@@ -258,9 +258,45 @@ impl Solids {
 
     /// Member `m` alone at `pose`.
     pub fn member_at(&self, m: usize, pose: Pose) -> Obb {
-        let (ra, rb) = (rx(pose.theta1), ry(pose.theta2));
-        let (r, t) = self.motion(m, &ra, &rb);
+        let (ra, rb) = Self::rotations(pose);
+        self.member_turned(m, &ra, &rb)
+    }
+
+    /// The rotations of A (about x by theta1) and B (about y by theta2) at `pose`.
+    pub fn rotations(pose: Pose) -> (Matrix3<f64>, Matrix3<f64>) {
+        (rx(pose.theta1), ry(pose.theta2))
+    }
+
+    /// Member `m` with A and B turned by `ra`, `rb` ([`Solids::rotations`]).
+    pub fn member_turned(&self, m: usize, ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> Obb {
+        let (r, t) = self.motion(m, ra, rb);
         self.home[m].moved(&r, &t)
+    }
+
+    /// How member `m` moves with the pose: the angle it follows (0: theta1, 1: theta2; a
+    /// link translates with its joint point on A or B) and the largest distance of its points
+    /// from that angle's axis, so that the member moves by at most that times the angle's
+    /// change. [`Solids::reach`] is the largest over the members.
+    pub fn member_reach(&self, m: usize) -> (usize, f64) {
+        match component(m) {
+            Component::Link(i) => {
+                let i = (i - 1) as usize;
+                (i % 2, self.b_home[i].norm())
+            }
+            c => {
+                let axis = if matches!(c, Component::A) { 0 } else { 1 };
+                let b = &self.home[m];
+                let off: f64 = b
+                    .centre
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| *k != axis)
+                    .map(|(_, c)| c * c)
+                    .sum::<f64>()
+                    .sqrt();
+                (axis, off + b.radius())
+            }
+        }
     }
 
     /// The signed clearance of pair `p` at `pose` [m] (`geometry::signed_distance`).

@@ -14,6 +14,7 @@ pub mod solver;
 pub(crate) mod test_problems;
 pub mod tr_diagonal;
 pub mod trust_region;
+pub mod work;
 
 pub use evaluator::{Evaluator, Record};
 pub use problem::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};

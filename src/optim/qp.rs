@@ -247,6 +247,10 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
         a.push(row);
         b.push(r.c);
     }
+    // Rows the trust region makes redundant are left out (a smaller KKT system, the same
+    // solution): over the ball ||d0 + e|| <= radius, a'e is at most |a| radius - a'd0, and
+    // e_i lies within [-radius - d0_i, radius - d0_i]. A row left out has multiplier 0.
+    let slack = |b: f64| 1e-9 * (1.0 + b.abs());
     let mut lin_rows = Vec::with_capacity(qp.linear.len());
     for l in qp.linear {
         let norm = l.a.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -254,6 +258,11 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
             if l.b < 0.0 {
                 return Err("infeasible constant constraint".into());
             }
+            lin_rows.push(None);
+            continue;
+        }
+        let ad0: f64 = l.a.iter().zip(qp.d0).map(|(x, y)| x * y).sum();
+        if norm * qp.radius - ad0 < l.b - slack(l.b) {
             lin_rows.push(None);
             continue;
         }
@@ -266,14 +275,18 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
         b.push(l.b / norm);
     }
     for i in 0..n {
-        let mut up = vec![0.0; nz];
-        up[i] = 1.0;
-        a.push(up);
-        b.push(qp.hi[i]);
-        let mut dn = vec![0.0; nz];
-        dn[i] = -1.0;
-        a.push(dn);
-        b.push(-qp.lo[i]);
+        if qp.radius - qp.d0[i] >= qp.hi[i] - slack(qp.hi[i]) {
+            let mut up = vec![0.0; nz];
+            up[i] = 1.0;
+            a.push(up);
+            b.push(qp.hi[i]);
+        }
+        if -qp.radius - qp.d0[i] <= qp.lo[i] + slack(qp.lo[i]) {
+            let mut dn = vec![0.0; nz];
+            dn[i] = -1.0;
+            a.push(dn);
+            b.push(-qp.lo[i]);
+        }
     }
     let nonneg = a.len();
     // Second-order cone (radius, d0 + e): s = b - A z with b = (radius, d0), A = [0; -I 0].
@@ -297,6 +310,8 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
     let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings)
         .map_err(|e| format!("clarabel setup: {e:?}"))?;
     solver.solve();
+    super::work::add(super::work::Work::Qp, 1);
+    super::work::add(super::work::Work::QpIteration, solver.solution.iterations as u64);
     let sol = &solver.solution;
     if !matches!(
         sol.status,
@@ -491,5 +506,49 @@ mod tests {
             b: -2.0,
         }];
         assert!(solve_epigraph_qp(&rows, &[1.0], &lin, &[-1.0], &[1.0]).is_err());
+    }
+
+    /// Rows the ball makes redundant are left out, which must not change the solution
+    /// (closed form): maximise t <= g'e in the ball ||d0 + e|| <= r around d0 = (0.05, 0):
+    /// e = r g/|g| - d0. With the bounds and a linear row far outside the ball the solution
+    /// is that; with a bound cutting the ball (e1 <= 0.02) and a linear row through it
+    /// (e2 <= 0.01) those hold and are active (multipliers positive).
+    #[test]
+    fn rows_outside_the_trust_region_change_nothing() {
+        let g = [3.0, 4.0];
+        let rows = vec![QpRow { c: 0.0, g: g.to_vec() }];
+        let r = 0.1;
+        let d0 = [0.05, 0.0];
+        let far = [QpLinear { a: vec![1.0, 1.0], b: 5.0 }];
+        let s = solve_minimax_qp(&MinimaxQp {
+            rows: &rows,
+            groups: &[],
+            weights: &[],
+            b: &[0.0; 4],
+            linear: &far,
+            lo: &[-1.0, -1.0],
+            hi: &[1.0, 1.0],
+            d0: &d0,
+            radius: r,
+        })
+        .unwrap();
+        let want = [r * 0.6 - 0.05, r * 0.8];
+        assert!((s.e[0] - want[0]).abs() < 1e-6 && (s.e[1] - want[1]).abs() < 1e-6, "{s:?}");
+        assert_eq!(s.linear_multipliers, vec![0.0]);
+        let cut = [QpLinear { a: vec![0.0, 2.0], b: 0.02 }];
+        let s = solve_minimax_qp(&MinimaxQp {
+            rows: &rows,
+            groups: &[],
+            weights: &[],
+            b: &[0.0; 4],
+            linear: &cut,
+            lo: &[-1.0, -1.0],
+            hi: &[0.02, 1.0],
+            d0: &d0,
+            radius: r,
+        })
+        .unwrap();
+        assert!((s.e[0] - 0.02).abs() < 1e-6 && (s.e[1] - 0.01).abs() < 1e-6, "{s:?}");
+        assert!(s.linear_multipliers[0] > 1e-3, "{s:?}");
     }
 }

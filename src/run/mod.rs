@@ -10,6 +10,7 @@ pub mod constraints;
 pub mod describe;
 pub mod design;
 pub mod optimise;
+pub mod overhead;
 pub mod paper;
 pub mod pareto;
 pub mod refine;

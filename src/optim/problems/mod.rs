@@ -56,6 +56,7 @@
 
 pub mod hock_schittkowski;
 pub mod luksan_vlcek;
+pub mod synthetic;
 
 use super::problem::Problem;
 

@@ -41,6 +41,94 @@ fn damped_solve(j: &DMatrix<f64>, r: &DVector<f64>, w: &[f64], mu: f64) -> Optio
     jtj.cholesky().map(|c| c.solve(&jtr))
 }
 
+/// Caller-owned buffers of the Gauss-Newton normal equations in n unknowns (no allocation in
+/// the Levenberg-Marquardt loop).
+struct Normal {
+    n: usize,
+    /// J' W J, row-major n x n (lower triangle used).
+    a: Vec<f64>,
+    /// J' W r.
+    b: Vec<f64>,
+    /// Cholesky factor / solution scratch.
+    l: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Normal {
+    fn new(n: usize) -> Self {
+        Normal {
+            n,
+            a: vec![0.0; n * n],
+            b: vec![0.0; n],
+            l: vec![0.0; n * n],
+            x: vec![0.0; n],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.a.iter_mut().for_each(|v| *v = 0.0);
+        self.b.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    /// Add the weighted row `w (j' x - r)^2` with j = `scale` * `dir` (the full square, whose
+    /// contiguous rows vectorise; the solve reads the lower triangle).
+    fn add_row(&mut self, w: f64, scale: f64, dir: &[f64], r: f64) {
+        let n = self.n;
+        let ws = w * scale;
+        for i in 0..n {
+            let wi = ws * dir[i];
+            self.b[i] += wi * r;
+            let wii = wi * scale;
+            let row = &mut self.a[i * n..(i + 1) * n];
+            for (a, d) in row.iter_mut().zip(dir) {
+                *a += wii * d;
+            }
+        }
+    }
+
+    /// Solve (A + mu (1 + diag A)) x = b by Cholesky into `self.x`; false if not positive
+    /// definite.
+    fn solve(&mut self, mu: f64) -> bool {
+        let n = self.n;
+        let (a, l) = (&self.a, &mut self.l);
+        for i in 0..n {
+            for j in 0..=i {
+                let mut s = a[i * n + j];
+                if i == j {
+                    s += mu * (1.0 + s);
+                }
+                for k in 0..j {
+                    s -= l[i * n + k] * l[j * n + k];
+                }
+                if i == j {
+                    if !(s > 0.0) {
+                        return false;
+                    }
+                    l[i * n + i] = s.sqrt();
+                } else {
+                    l[i * n + j] = s / l[j * n + j];
+                }
+            }
+        }
+        let x = &mut self.x;
+        for i in 0..n {
+            let mut s = self.b[i];
+            for k in 0..i {
+                s -= l[i * n + k] * x[k];
+            }
+            x[i] = s / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= l[k * n + i] * x[k];
+            }
+            x[i] = s / l[i * n + i];
+        }
+        x.iter().all(|v| v.is_finite())
+    }
+}
+
 /// Signs s_k (+1 or -1) that make s_k gap_k the values of a smooth signed gap, for points
 /// at displacements `delta` from the centre (index `centre`, sign +1). `hints`: slopes of
 /// the signed gap at the centre to start the fit from (the previous model's, or the
@@ -117,34 +205,40 @@ pub fn crossing_signs(
             .sum()
     };
     let sides = |t: &[f64]| -> Vec<bool> { (0..m).map(|k| plane(t, &delta[k]) < -tol).collect() };
-    let fit = |mut theta: Vec<f64>| -> (Vec<f64>, f64) {
+    let mut normal = Normal::new(n);
+    let mut fit = |mut theta: Vec<f64>| -> (Vec<f64>, f64) {
         let mut c = cost(&theta);
         let mut mu = 1e-3;
         let mut last = sides(&theta);
         let mut same = 0;
+        // the normal equations depend on theta only: rebuilt after an accepted step, reused
+        // with a larger damping after a refused one
+        let mut stale = true;
+        let mut trial = theta.clone();
         for _ in 0..30 {
-            let mut j = DMatrix::<f64>::zeros(m, n);
-            let mut r = DVector::<f64>::zeros(m);
-            for k in 0..m {
-                let l = plane(&theta, &delta[k]);
-                r[k] = sq[k] - l * l;
-                for i in 0..n {
-                    j[(k, i)] = 2.0 * l * delta[k][i];
+            crate::optim::work::add(crate::optim::work::Work::SignIteration, 1);
+            if stale {
+                normal.clear();
+                for k in 0..m {
+                    let l = plane(&theta, &delta[k]);
+                    normal.add_row(w[k], 2.0 * l, &delta[k], sq[k] - l * l);
                 }
+                stale = false;
             }
-            let Some(step) = damped_solve(&j, &r, &w, mu) else {
+            if !normal.solve(mu) {
                 break;
-            };
-            let mut trial = theta.clone();
+            }
+            trial.copy_from_slice(&theta);
             for i in 0..n {
-                trial[1 + i] += step[i];
+                trial[1 + i] += normal.x[i];
             }
             let ct = cost(&trial);
             if ct < c {
                 let rel = (c - ct) / c.max(1e-300);
-                theta = trial;
+                std::mem::swap(&mut theta, &mut trial);
                 c = ct;
                 mu = (mu * 0.3).max(1e-12);
+                stale = true;
                 // the signs, not the plane, are wanted: stop once they have settled
                 let now = sides(&theta);
                 same = if now == last { same + 1 } else { 0 };
@@ -167,6 +261,12 @@ pub fn crossing_signs(
     let mut theta = Vec::new();
     let mut best = f64::INFINITY;
     for t0 in starts {
+        // a start that already puts every point on the side the best fit does is in that
+        // fit's basin: fitting it again would only find the same signs
+        if !theta.is_empty() && sides(&t0) == sides(&theta) {
+            continue;
+        }
+        crate::optim::work::add(crate::optim::work::Work::SignFit, 1);
         let (t, c) = fit(t0);
         if c < best {
             best = c;
@@ -192,6 +292,21 @@ pub fn crossing_signs(
             }
         })
         .collect()
+}
+
+/// Whether a prior signed gap (the previous iteration's model at the points) explains the
+/// gaps: at every point whose gap is not negligible (above a thousandth of the largest) its
+/// magnitude is within a fifth of the gap. Its signs are then those a fit would find.
+pub fn prior_explains(prior: &[f64], gap: &[f64]) -> bool {
+    let gmax = gap.iter().cloned().fold(0.0f64, f64::max);
+    if !(gmax > 0.0) {
+        return false;
+    }
+    let tol = 1e-3 * gmax;
+    prior
+        .iter()
+        .zip(gap)
+        .all(|(l, g)| *g <= tol || (l.abs() - g).abs() <= 0.2 * g)
 }
 
 /// Signs in the previous model's naming of the branches: a point whose previous signed gap
@@ -294,6 +409,29 @@ mod tests {
             keep_prior_sides(&prior, &gap, &fitted),
             vec![-1.0, 1.0, -1.0, 1.0]
         );
+    }
+
+    /// A prior that is the signed gap itself explains the gaps (its signs are the answer); a
+    /// prior off by more than a fifth at one point does not, nor does any prior of gaps that
+    /// are all zero. Closed form: l = x1 - 0.5 x2 at five points.
+    #[test]
+    fn a_prior_explains_the_gaps_only_where_it_matches_them() {
+        let l = [0.05, 0.1, -0.1, -0.05, 0.02];
+        let gap: Vec<f64> = l.iter().map(|v: &f64| v.abs()).collect();
+        assert!(prior_explains(&l, &gap));
+        // within a fifth everywhere, signs of either kind
+        let close = [0.045, 0.11, -0.09, -0.055, 0.017];
+        assert!(prior_explains(&close, &gap));
+        let mut off = l;
+        off[2] = -0.07; // 30 % short
+        assert!(!prior_explains(&off, &gap));
+        assert!(!prior_explains(&l, &[0.0; 5]));
+        // a negligible gap (below a thousandth of the largest) is not judged
+        let mut tiny = gap.clone();
+        tiny[4] = 1e-5;
+        let mut wild = l;
+        wild[4] = 0.5;
+        assert!(prior_explains(&wild, &tiny));
     }
 
     /// At a crossing with a prior (last iteration's signed gap) the prior orients the plane.

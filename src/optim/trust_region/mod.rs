@@ -588,7 +588,13 @@ impl<'e, 'p> Ctx<'e, 'p> {
     /// Fit the pose models, and for crossing pairs (Min objective, second values at every
     /// point, the two values within `mode_gap` somewhere in the set) the sum and the signed
     /// gap, with one KKT inverse: one right-hand side per modelled quantity.
-    fn fit(&self, kkt: Kkt, y: &[YPoint], base: Vec<f64>, old: Option<&Models>) -> (Kkt, Models) {
+    fn fit(
+        &self,
+        kkt: Kkt,
+        y: &[YPoint],
+        base: Vec<f64>,
+        old: Option<&Models>,
+    ) -> (Kkt, Models) {
         let npose = y[0].vals.len();
         let m = y.len();
         let n = self.n;
@@ -683,6 +689,18 @@ impl<'e, 'p> Ctx<'e, 'p> {
                         let signed: Vec<f64> = (0..m).map(|k| signs[k] * gap[k]).collect();
                         return (p, signed, prev);
                     };
+                    // warm start: where the previous signed gap (moved to this centre) still
+                    // explains every point's gap to within a fifth, its sides are the fit's
+                    // answer and no fit is needed
+                    if let Some((_, lq)) = &prev {
+                        let prior: Vec<f64> = delta.iter().map(|d| lq.value(d)).collect();
+                        if branches::prior_explains(&prior, &gap) {
+                            let signed: Vec<f64> = (0..m)
+                                .map(|k| if prior[k] < 0.0 { -gap[k] } else { gap[k] })
+                                .collect();
+                            return (p, signed, prev);
+                        }
+                    }
                     let mut hints: Vec<Vec<f64>> = Vec::new();
                     if let Some((_, lq)) = &prev {
                         // the fit puts the centre on the positive side
@@ -1214,6 +1232,11 @@ impl<'e, 'p> Ctx<'e, 'p> {
         } else {
             self.s.restart_budget
         };
+        // Restarts: from the best point while they pay; after one that did not, from the best
+        // evaluated feasible point away from every point restarted from so far (another
+        // basin, if the history saw one), so that budget left is not left unspent.
+        let mut from: Vec<Vec<f64>> = Vec::new();
+        let mut elsewhere = false;
         for r in 0..self.s.restarts {
             let Some((fb, ub)) = best.clone() else {
                 break;
@@ -1225,15 +1248,35 @@ impl<'e, 'p> Ctx<'e, 'p> {
             if left < need {
                 break;
             }
+            let u0 = if elsewhere {
+                match self.distant_start(&from, &ub) {
+                    Some(u) => u,
+                    None => break,
+                }
+            } else {
+                ub.clone()
+            };
+            let fu = if elsewhere {
+                self.ev
+                    .history()
+                    .iter()
+                    .find(|rec| self.sc.to_unit(&rec.x) == u0)
+                    .and_then(|rec| rec.objective)
+                    .unwrap_or(fb)
+            } else {
+                fb
+            };
             let msg = format!(
-                "{}: restart {} from F = {fb:.6} with radius {} ({} evaluations left)",
+                "{}: restart {} from {}F = {fu:.6} with radius {} ({} evaluations left)",
                 self.name,
                 r + 1,
+                if elsewhere { "another basin, " } else { "" },
                 self.s.rho_begin,
                 left
             );
             self.ev.event(&msg);
-            let e = self.local_run(&ub, self.s.rho_begin);
+            from.push(u0.clone());
+            let e = self.local_run(&u0, self.s.rho_begin);
             let gained = e.f > fb + self.s.restart_gain * fb.abs().max(1e-300);
             if e.f > fb {
                 best = Some((e.f, e.u.clone().unwrap()));
@@ -1243,10 +1286,29 @@ impl<'e, 'p> Ctx<'e, 'p> {
                 return e.status;
             }
             if !gained {
-                break;
+                if elsewhere {
+                    break;
+                }
+                elsewhere = true;
             }
         }
         status
+    }
+}
+
+impl Ctx<'_, '_> {
+    /// The best feasible evaluated point at least twice the initial radius from the best
+    /// point `ub` and from every point in `from` (unit variables), if any.
+    fn distant_start(&self, from: &[Vec<f64>], ub: &[f64]) -> Option<Vec<f64>> {
+        let far = 2.0 * self.s.rho_begin;
+        self.ev
+            .history()
+            .iter()
+            .filter(|r| r.feasible && r.objective.is_some())
+            .map(|r| (self.sc.to_unit(&r.x), r.objective.unwrap_or(f64::NEG_INFINITY), r.id))
+            .filter(|(u, _, _)| dist(u, ub) >= far && from.iter().all(|f| dist(u, f) >= far))
+            .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.cmp(&a.2)))
+            .map(|(u, _, _)| u)
     }
 }
 

@@ -60,10 +60,14 @@ impl Quadratic {
 
     /// Value at displacement d from the base.
     pub fn value(&self, d: &[f64]) -> f64 {
-        let hd = self.hess_times(d);
+        // the arithmetic of `c + d'(g + H d / 2)` with `hess_times`, without its vector: the
+        // same bits, no allocation (models are valued in the solver's inner loops)
+        let n = self.dim();
         let mut v = self.c;
-        for i in 0..self.dim() {
-            v += d[i] * (self.g[i] + 0.5 * hd[i]);
+        for i in 0..n {
+            let row = &self.h[i * n..(i + 1) * n];
+            let hd: f64 = row.iter().zip(d).map(|(a, b)| a * b).sum();
+            v += d[i] * (self.g[i] + 0.5 * hd);
         }
         v
     }
@@ -250,30 +254,69 @@ impl Kkt {
     /// `old[p]` (about this base) is the previous model, `None` for the minimum Frobenius
     /// norm model itself. Every returned model interpolates its pose's values.
     pub fn fit(&self, values: &[Vec<f64>], old: Option<&[Quadratic]>) -> Vec<Quadratic> {
-        let m = self.m;
+        let (n, m) = (self.n, self.m);
         let npose = values.first().map_or(0, |v| v.len());
+        let nn = n * n;
+        // vec(s_k s_k'), one row per point (the scaled displacements): the old models'
+        // curvature terms at the points and the corrections' Hessians are each one matrix
+        // product over all poses
+        let mut ss = DMatrix::<f64>::zeros(m, nn);
+        for k in 0..m {
+            for i in 0..n {
+                let si = self.s[(k, i)];
+                for j in 0..n {
+                    ss[(k, i * n + j)] = si * self.s[(k, j)];
+                }
+            }
+        }
         let mut rhs = DMatrix::<f64>::zeros(m, npose);
-        let offsets: Vec<Vec<f64>> = (0..m)
-            .map(|k| {
-                let d: Vec<f64> = (0..self.n).map(|i| self.s[(k, i)] * self.scale).collect();
-                d
-            })
-            .collect();
         for k in 0..m {
             for p in 0..npose {
-                let q_old = old.map_or(0.0, |o| o[p].value(&offsets[k]));
-                rhs[(k, p)] = values[k][p] - q_old;
+                rhs[(k, p)] = values[k][p];
+            }
+        }
+        if let Some(o) = old {
+            // q_old(d_k) = c + g'd_k + d_k' H d_k / 2 with d_k = scale s_k
+            let sc = self.scale;
+            let mut g = DMatrix::<f64>::zeros(n, npose);
+            let mut h = DMatrix::<f64>::zeros(nn, npose);
+            for (p, q) in o.iter().enumerate().take(npose) {
+                for i in 0..n {
+                    g[(i, p)] = q.g[i];
+                }
+                for (r, v) in q.h.iter().enumerate() {
+                    h[(r, p)] = *v;
+                }
+            }
+            let lin = &self.s * g * sc;
+            let quad = &ss * h * (0.5 * sc * sc);
+            for k in 0..m {
+                for p in 0..npose {
+                    rhs[(k, p)] -= o[p].c + lin[(k, p)] + quad[(k, p)];
+                }
             }
         }
         let coef = self.winv.columns(0, m) * rhs;
+        // H_p = S' diag(lambda_p) S / scale^2, all poses at once
+        let lam = coef.rows(0, m).transpose() * (1.0 / (self.scale * self.scale));
+        let hs = lam * &ss;
         (0..npose)
             .map(|p| {
-                let col: Vec<f64> = coef.column(p).iter().cloned().collect();
-                let d = self.correction(&col);
-                match old {
-                    Some(o) => Quadratic::combination(&[(&o[p], 1.0), (&d, 1.0)]),
-                    None => d,
+                let mut q = Quadratic {
+                    c: coef[(m, p)],
+                    g: (0..n).map(|i| coef[(m + 1 + i, p)] / self.scale).collect(),
+                    h: (0..nn).map(|r| hs[(p, r)]).collect(),
+                };
+                if let Some(o) = old {
+                    q.c += o[p].c;
+                    for i in 0..n {
+                        q.g[i] += o[p].g[i];
+                    }
+                    for (a, b) in q.h.iter_mut().zip(&o[p].h) {
+                        *a += b;
+                    }
                 }
+                q
             })
             .collect()
     }

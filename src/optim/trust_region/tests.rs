@@ -125,7 +125,8 @@ fn latin_hypercube_phase_runs_several_local_runs() {
 }
 
 /// A restart after convergence costs evaluations only while they pay: on a problem with a
-/// single optimum the first restart finds nothing better and the phase stops.
+/// single optimum the restart from the optimum and the one from elsewhere find nothing
+/// better and the phase stops.
 #[test]
 fn restarts_stop_when_they_do_not_pay() {
     let (p, _) = TestProblem::maxmin2();
@@ -136,7 +137,20 @@ fn restarts_stop_when_they_do_not_pay() {
     })
     .run(&mut none, 1);
     let mut restart = Evaluator::new(&p).with_budget(3000);
+    let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let sink = events.clone();
+    restart.set_event_sink(Some(Box::new(move |m: &str| {
+        sink.lock().unwrap().push(m.to_string())
+    })));
     let o_restart = TrustRegion::new(tight()).run(&mut restart, 1);
+    // one restart from the optimum, which gains nothing; then one from the best evaluated
+    // point away from it (another basin, if there were one), which gains nothing either; then
+    // the phase stops, although the settings allow three and the budget many more
+    let events = events.lock().unwrap().clone();
+    let restarts: Vec<&String> = events.iter().filter(|m| m.contains("restart")).collect();
+    assert_eq!(restarts.len(), 2, "{events:?}");
+    assert!(!restarts[0].contains("another basin"), "{restarts:?}");
+    assert!(restarts[1].contains("another basin"), "{restarts:?}");
     assert_eq!(o_none.status, Status::Converged);
     assert_eq!(o_restart.status, Status::Converged);
     assert!(o_restart.evaluations > o_none.evaluations);
