@@ -188,6 +188,52 @@ pub fn compare(run: &Value, base: &Value, tol: &CheckTolerances) -> Result<Vec<R
         };
         rows.push(row);
     }
+    // A Pareto front: every point, matched by its cap (the chosen one is one of them): F,
+    // certified F, mass, and the front's size.
+    if let Some(b) = base.get("front").and_then(Value::as_array) {
+        let r = run.get("front").and_then(Value::as_array);
+        let n1 = r.map_or(0, |r| r.len());
+        rows.push(Row {
+            quantity: "front points".into(),
+            baseline: b.len().to_string(),
+            run: n1.to_string(),
+            diff: (n1 as f64 - b.len() as f64).abs(),
+            relative_to: "absolute".into(),
+            tolerance: 0.0,
+            ok: n1 == b.len(),
+        });
+        let num_of = |p: &Value, k: &str| -> f64 {
+            match k {
+                "certified_hz" => p.get(k).and_then(Value::as_f64),
+                "mass_kg" => p
+                    .get(k)
+                    .and_then(|m| m.get("total").and_then(Value::as_f64).or(m.as_f64())),
+                _ => p.get(k).and_then(Value::as_f64),
+            }
+            .unwrap_or(f64::NAN)
+        };
+        for q in b {
+            let cap = num_of(q, "cap_kg");
+            let p = r.and_then(|r| {
+                r.iter()
+                    .find(|p| (num_of(p, "cap_kg") - cap).abs() <= 1e-9 * cap.abs().max(1.0))
+            });
+            for (key, label, t) in [
+                ("objective_hz", "F [Hz]", &tol.objective_hz),
+                ("certified_hz", "certified F [Hz]", &tol.objective_hz),
+                ("mass_kg", "mass [kg]", &tol.mass_kg),
+            ] {
+                let v0 = num_of(q, key);
+                if !v0.is_finite() {
+                    continue;
+                }
+                let v1 = p.map_or(f64::NAN, |p| num_of(p, key));
+                let mut row = num(&format!("front at {cap:.3} kg: {label}"), v0, v1, t);
+                row.ok = row.ok && v1.is_finite();
+                rows.push(row);
+            }
+        }
+    }
     if let Some(s0) = base.get("status").and_then(Value::as_str) {
         let s1 = run
             .get("status")
@@ -415,5 +461,43 @@ mod tests {
         );
         let w = other_study(&result("ci", "b", 1.0, 0.02, 1), &base).unwrap();
         assert!(w.contains("sha256 a") && w.contains("sha256 b"), "{w}");
+    }
+
+    /// A Pareto result is gated point by point, not only at its chosen point: two front
+    /// points 2 % lower (the chosen one untouched) fail, a missing point fails, an unchanged
+    /// front passes.
+    #[test]
+    fn every_front_point_is_compared() {
+        let point = |cap: f64, f: f64| {
+            json!({"cap_kg": cap, "objective_hz": f, "certified_hz": f - 0.5,
+                   "mass_kg": {"total": cap}, "design": {"r1": 0.06}})
+        };
+        let front = |fs: &[f64]| -> Value {
+            json!({
+                "kind": "pareto",
+                "chosen": {"objective_hz": fs[1], "mass_kg": {"total": 22.0}, "design": {"r1": 0.06}},
+                "front": [point(14.0, fs[0]), point(22.0, fs[1]), point(30.0, fs[2])],
+            })
+        };
+        let base = front(&[75.0, 180.0, 245.0]);
+        let tol = default_tolerances("trust-region", Some(1e-4));
+        let bad = |rows: Vec<Row>| rows.into_iter().filter(|r| !r.ok).count();
+        assert_eq!(bad(compare(&base, &base, &tol).unwrap()), 0);
+        let lower = front(&[75.0 * 0.98, 180.0, 245.0 * 0.98]);
+        let rows = compare(&lower, &base, &tol).unwrap();
+        let failed: Vec<String> = rows.iter().filter(|r| !r.ok).map(|r| r.quantity.clone()).collect();
+        assert!(failed.iter().any(|q| q.contains("14.000 kg: F")), "{failed:?}");
+        assert!(failed.iter().any(|q| q.contains("30.000 kg: certified F")), "{failed:?}");
+        assert!(!failed.iter().any(|q| q.contains("22.000")), "{failed:?}");
+        let mut short = base.clone();
+        short["front"].as_array_mut().unwrap().pop();
+        let failed: Vec<String> = compare(&short, &base, &tol)
+            .unwrap()
+            .into_iter()
+            .filter(|r| !r.ok)
+            .map(|r| r.quantity)
+            .collect();
+        assert!(failed.contains(&"front points".to_string()), "{failed:?}");
+        assert!(failed.iter().any(|q| q.contains("30.000 kg: F")), "{failed:?}");
     }
 }
