@@ -166,6 +166,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         } => modes::modes(&Study::load(&study)?, theta1, theta2, mesh, &set, json),
         Command::Run { study, out, resume } => {
             let s = Study::load(&study)?;
+            print_warnings(&s);
             let exec = executor();
             exec.install(|| run::run(&s, out, resume, &exec))
         }
@@ -192,6 +193,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         }
         Command::Validate { study } => {
             let s = Study::load(&study)?;
+            print_warnings(&s);
             for w in unused_tables(&s) {
                 eprintln!("warning: {w}");
             }
@@ -204,6 +206,14 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             );
             Ok(())
         }
+    }
+}
+
+/// The study's plausibility warnings (`Study::warnings`) on stderr, each with its place.
+fn print_warnings(s: &Study) {
+    for d in s.warnings() {
+        let text = d.to_string();
+        eprintln!("{}", text.replacen("error:", "warning:", 1));
     }
 }
 

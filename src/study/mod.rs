@@ -418,6 +418,18 @@ pub struct Study {
     pub samples: Vec<Sample>,
 }
 
+impl Study {
+    /// [`plausibility_warnings`] with their places in the file (printed as warnings by
+    /// `kedopt validate` and `kedopt run`).
+    pub fn warnings(&self) -> Vec<Diagnostic> {
+        let file = self.path.display().to_string();
+        plausibility_warnings(&self.file)
+            .into_iter()
+            .map(|(k, m)| diagnostic::for_key(&file, &self.source, &k, m))
+            .collect()
+    }
+}
+
 /// Why a study could not be loaded. Exit code 2 in the CLI.
 #[derive(Debug)]
 pub enum StudyError {
@@ -723,6 +735,130 @@ fn positive(v: f64) -> bool {
 }
 
 /// Semantic checks; `err(key, message)` for each problem.
+/// Longest length kedopt takes for a machine head's dimension [m]: beyond it a value is
+/// almost surely in millimetres (issue 20: `a_arm = { w = 14, h = 70 }` ran to 1.6 million kg).
+pub const LENGTH_MAX_M: f64 = 5.0;
+/// Young's modulus of engineering metals and polymers [Pa]: from about 0.1 GPa (soft
+/// polymers) to 1.2 TPa (above tungsten carbide's 0.7 TPa; diamond's is 1.2 TPa).
+pub const E_RANGE_PA: (f64, f64) = (1e8, 1.2e12);
+/// Shear modulus, likewise [Pa].
+pub const G_RANGE_PA: (f64, f64) = (3e7, 5e11);
+/// Density of structural materials [kg/m^3]: foams and woods from about 100, tungsten 19300.
+pub const RHO_RANGE: (f64, f64) = (100.0, 25_000.0);
+
+/// Values whose unit is most likely wrong (the model cannot be right with them): lengths
+/// above [`LENGTH_MAX_M`], E, G and rho outside the ranges of structural materials, each
+/// with the unit it looks like.
+fn units(f: &StudyFile, err: &mut dyn FnMut(&str, String)) {
+    let d = &f.design;
+    let length_msg = |k: &str, v: f64| {
+        format!(
+            "`{k}` = {v} m is longer than any machine head ({LENGTH_MAX_M} m); lengths are in metres (in millimetres it would be {})",
+            v / 1000.0
+        )
+    };
+    for k in VARIABLES {
+        let v = d.get(k).unwrap();
+        if v > LENGTH_MAX_M {
+            err(&format!("design.{k}"), length_msg(k, v));
+        }
+    }
+    for (k, v) in [("c_a", d.c_a), ("c_b", d.c_b), ("h_a", d.h_a)] {
+        if v > LENGTH_MAX_M {
+            err(&format!("design.{k}"), length_msg(k, v));
+        }
+    }
+    let m = &d.material;
+    let range = |k: &str, v: f64, (lo, hi): (f64, f64), unit: &str, hint: String| {
+        (positive(v) && !(lo..=hi).contains(&v)).then(|| {
+            format!("`{k}` = {v} {unit} is outside the range of structural materials [{lo:e}, {hi:e}] {unit}{hint}")
+        })
+    };
+    let gpa = |v: f64| {
+        if v < 1e4 {
+            format!("; in GPa? then write {v}e9")
+        } else {
+            String::new()
+        }
+    };
+    if let Some(msg) = range("e", m.e, E_RANGE_PA, "Pa", gpa(m.e)) {
+        err("design.material.e", msg);
+    }
+    if let Some(msg) = range("g", m.g, G_RANGE_PA, "Pa", gpa(m.g)) {
+        err("design.material.g", msg);
+    }
+    let gcc = if m.rho < 100.0 {
+        format!("; in g/cm^3? then write {}", m.rho * 1000.0)
+    } else {
+        String::new()
+    };
+    if let Some(msg) = range("rho", m.rho, RHO_RANGE, "kg/m^3", gcc) {
+        err("design.material.rho", msg);
+    }
+    let inside = |v: f64, (lo, hi): (f64, f64)| (lo..=hi).contains(&v);
+    if inside(m.e, E_RANGE_PA) && inside(m.g, G_RANGE_PA) && (m.g > m.e / 2.0 || m.g < m.e / 3.0) {
+        // an isotropic material has G = E / (2 (1 + nu)) with 0 <= nu <= 0.5
+        err(
+            "design.material.g",
+            format!(
+                "g = {} Pa and e = {} Pa give Poisson's ratio {:.3}; an isotropic structural material has G between E/3 and E/2 (nu from 0 to 0.5)",
+                m.g,
+                m.e,
+                m.e / (2.0 * m.g) - 1.0
+            ),
+        );
+    }
+    if let Some(o) = &f.optimise {
+        for (k, b) in &o.variables {
+            for (side, v) in [("lower", b.lower), ("upper", b.upper)] {
+                if v > LENGTH_MAX_M {
+                    err(&format!("optimise.variables.{k}.{side}"), length_msg(k, v));
+                }
+            }
+        }
+    }
+}
+
+/// Values the model can take but that a designer most likely did not mean, each as a message
+/// for its key: a section side longer than its member's span (a block, not a beam), a mass cap
+/// more than twice the heaviest design the bounds allow (it never binds).
+pub fn plausibility_warnings(f: &StudyFile) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let d = &f.design;
+    if d.check_geometry().is_ok() {
+        for (g, span, side) in d.slenderness() {
+            if side > span {
+                out.push((
+                    format!("design.{g}"),
+                    format!(
+                        "`{g}`'s larger section side {side} m exceeds its span {span:.4} m: a block, not a beam (units?)"
+                    ),
+                ));
+            }
+        }
+    }
+    if let Some(o) = &f.optimise {
+        let mut top = d.clone();
+        let ok = o
+            .variables
+            .iter()
+            .all(|(k, b)| top.set(k, b.upper).is_ok());
+        if ok && positive(o.mass_max_kg) {
+            let heaviest = top.mass();
+            if heaviest.is_finite() && o.mass_max_kg > 2.0 * heaviest {
+                out.push((
+                    "optimise.mass_max_kg".into(),
+                    format!(
+                        "mass_max_kg = {} kg is more than twice the heaviest design the bounds allow ({heaviest:.3} kg): the cap never binds (units?)",
+                        o.mass_max_kg
+                    ),
+                ));
+            }
+        }
+    }
+    out
+}
+
 fn validate(f: &StudyFile, source_has: &dyn Fn(&str) -> bool, err: &mut dyn FnMut(&str, String)) {
     if f.study.name.trim().is_empty()
         || f.study.name.contains(['/', '\\'])
@@ -771,6 +907,7 @@ fn validate(f: &StudyFile, source_has: &dyn Fn(&str) -> bool, err: &mut dyn FnMu
             );
         }
     }
+    units(f, err);
     if VARIABLES.iter().all(|k| positive(d.get(k).unwrap())) {
         if let Err((keys, e)) = d.check_geometry_keys() {
             // Name the first key of the rule that the file sets (else the rule's first key).
@@ -1280,5 +1417,47 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("o.toml:5:1"), "{text}");
+    }
+
+    /// Unit slips a new user made (issue 20 item 3), each refused with its key and line:
+    /// sections in millimetres, E in GPa, r1 in millimetres, a bound in millimetres; a mass
+    /// cap in grams only warns (the model runs, the cap never binds).
+    #[test]
+    fn unit_slips_are_refused_with_their_key_and_line() {
+        let head = "[study]\nname = \"u\"\nkind = \"paper\"\n";
+        let cases = [
+            ("[design]\na_arm = { w = 14, h = 70 }\n", "design.a_arm.w", 5, "millimetres"),
+            ("[design.material]\ne = 206\ng = 80e9\nrho = 7850\n", "design.material.e", 5, "GPa"),
+            ("[design.material]\ne = 206e9\ng = 80e9\nrho = 7.85\n", "design.material.rho", 7, "g/cm^3"),
+            ("[design]\nr1 = 60\n", "design.r1", 5, "millimetres"),
+        ];
+        for (body, key, line, hint) in cases {
+            let src = format!("{head}{body}");
+            let e = Study::from_source("u.toml", &src).err().unwrap_or_else(|| panic!("accepted: {body}"));
+            let d = &e.diagnostics()[0];
+            assert_eq!((d.key.as_str(), d.line), (key, line), "{e}");
+            assert!(d.message.contains(hint), "{e}");
+        }
+        let opt = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/optimise.toml")).unwrap();
+        let bound = opt.replace("r1 = { lower = 0.042,", "r1 = { lower = 42.0,");
+        let e = Study::from_source("o.toml", &bound).err().expect("a bound in mm is refused");
+        assert_eq!(e.diagnostics()[0].key, "optimise.variables.r1.lower", "{e}");
+        let grams = opt.replace("mass_max_kg = 22.318", "mass_max_kg = 22318");
+        let s = Study::from_source("o.toml", &grams).expect("a cap in grams only warns");
+        let w = s.warnings();
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!(w[0].key, "optimise.mass_max_kg");
+        // the shipped studies raise no warning
+        assert!(Study::from_source("o.toml", &opt).unwrap().warnings().is_empty());
+    }
+
+    /// A section side longer than its member's span warns (a block, not a beam), naming the
+    /// group.
+    #[test]
+    fn a_section_longer_than_its_span_warns() {
+        let src = "[study]\nname = \"u\"\nkind = \"paper\"\n[design]\na_post = { w = 0.2, h = 0.07 }\n";
+        let s = Study::from_source("u.toml", src).unwrap();
+        let w = s.warnings();
+        assert!(w.iter().any(|d| d.key == "design.a_post" && d.message.contains("span")), "{w:?}");
     }
 }
