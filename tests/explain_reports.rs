@@ -337,19 +337,48 @@ fn f1_maps_mark_the_workspace_minimum_and_the_added_poses() {
         .filter_map(|t| t.split('>').nth(1))
         .map(|t| t.split('<').next().unwrap_or("").trim())
         .collect();
-    for k in 1..n {
+    // every added pose is labelled; the minimum is labelled once, sharing the label of the
+    // added pose it lies on when it lies on one (an accepted round's minimum is a pose the set
+    // already has, not necessarily the last one added)
+    for k in 1..=n {
+        let own = format!("+{k}");
+        let shared = format!("+{k}, {minimum}");
         assert!(
-            labels.contains(&format!("+{k}").as_str()),
+            labels.contains(&own.as_str()) || labels.contains(&shared.as_str()),
             "no +{k} label: {labels:?}"
         );
     }
-    assert!(
-        svg.contains(&format!("+{n}, {minimum}")),
-        "no shared +{n} label"
-    );
+    let with_min = labels.iter().filter(|l| l.ends_with(&minimum)).count();
+    assert_eq!(with_min, 1, "the minimum's label: {labels:?}");
     assert!(file(&out, "report.md").contains("are the poses that pose refinement added"));
     let base = file(&out, "baseline_map_f1.svg");
     let bc = r.baseline.certified.as_ref().unwrap();
     assert!(base.contains(&format!("workspace minimum: {:.2} Hz", bc.certified_hz)));
     assert!(!base.contains("\n+1\n"));
+}
+
+/// Issue 20 item 2: an edited design is not called Table 1. The committed paper and Pareto
+/// results rendered once as they are (Table 1) and once with `design_is_table1 = false`: the
+/// paper report then names the study file's design, does not blame the Table 2 gap on the
+/// reconstruction, and neither report calls its design "Table 1 design".
+#[test]
+fn an_edited_design_is_named_the_study_design() {
+    use kedopt::results::PaperResults;
+    let mut paper: PaperResults = read("paper");
+    let table1 = file(&render::paper(&paper).unwrap(), "report.md");
+    assert!(table1.contains("Design: the paper's Table 1."), "{table1}");
+    assert!(table1.contains("reconstruction"));
+    paper.provenance.design_is_table1 = false;
+    paper.provenance.study_file = "studies/edited.toml".into();
+    let edited = file(&render::paper(&paper).unwrap(), "report.md");
+    assert!(edited.contains("Design: the study's own (`[design]` of `studies/edited.toml`)"), "{edited}");
+    assert!(!edited.contains("the reconstruction \
+         is stiffer"), "{edited}");
+    assert!(!edited.replace("of the Table 1 design;", "").contains("Table 1 design"), "{edited}");
+    let mut pareto: ParetoResults = read("pareto");
+    pareto.provenance.design_is_table1 = false;
+    pareto.provenance.study_file = "studies/other.toml".into();
+    let md = file(&render::pareto(&pareto).unwrap(), "report.md");
+    assert!(!md.contains("Table 1 design"), "{md}");
+    assert!(md.contains("`studies/other.toml`"), "{md}");
 }

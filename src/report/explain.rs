@@ -182,7 +182,7 @@ pub fn headline_pareto(r: &ParetoResults) -> String {
         last.map_or(f64::NAN, |p| p.objective_hz),
         r.chosen.mass_kg.total,
         r.chosen.objective_hz,
-        baseline_label("Table 1 design", &r.baseline_violations),
+        baseline_label(r.provenance.design_name(), &r.baseline_violations),
         r.baseline.objective_hz
     )
 }

@@ -347,8 +347,16 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
     let mut md = String::new();
     md.push_str("# The paper's model reproduced (seed-2015)\n\n");
     md.push_str(&provenance_md(&r.provenance));
+    let design = if r.provenance.design_is_table1 {
+        "the paper's Table 1".to_string()
+    } else {
+        format!(
+            "the study's own (`[design]` of `{}`), not the paper's Table 1",
+            r.provenance.study_file
+        )
+    };
     md.push_str(&format!(
-        "\nDesign: the paper's Table 1. {} generalized coordinates at one element per segment. \
+        "\nDesign: {design}. {} generalized coordinates at one element per segment. \
          Mass {:.3} kg: beams {:.3} kg (A {:.3}, B {:.3}, links {:.3}), plates {:.3} kg.\n",
         r.dof, m.total, m.beams, m.component_a, m.component_b, m.links, m.plates
     ));
@@ -369,6 +377,12 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &g| {
             (a.0.min(g), a.1.max(g))
         });
+    if !r.provenance.design_is_table1 {
+        md.push_str(
+            "\nThe paper's Table 2 is of the Table 1 design; this study's design differs, so the table \
+             above compares two different designs and its gaps say nothing about the reconstruction.\n",
+        );
+    } else {
     md.push_str(&format!(
         "\nThe paper's figures are lost, so the exact shape of its actuated components is unknown; \
          `seed-2015` (docs/model.md) is a reconstruction that honours every number the text gives. Its first four \
@@ -376,6 +390,7 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
          is stiffer than the paper's unknown shape. The geometry is not tuned to close that gap.\n",
         gaps.first().copied().unwrap_or(f64::NAN)
     ));
+    }
     if let Some(w) = worst {
         md.push_str(&format!(
             "\n## Workspace (paper Fig. 9)\n\n{} poses. Worst-case first frequency {:.3} Hz at w_x = {:.3}, w_y = {:.3} \
@@ -393,7 +408,7 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
         md.push_str("\n## Clearance of the members over the workspace\n\n");
         md.push_str(&clearance_design_md(
             &mut out,
-            "Table 1 design",
+            r.provenance.design_name(),
             "table1",
             c,
             &r.map,
@@ -402,7 +417,7 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
     let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
-    let names = map_figures(&mut out, &r.map, "Table 1 design", "map_", &marks)?;
+    let names = map_figures(&mut out, &r.map, &capitalise(r.provenance.design_name()), "map_", &marks)?;
     md.push_str(&format!(
         "\n![f1 to f4 over the workspace]({}.png)\n\nSingle maps: {}.\n",
         names.last().unwrap(),
@@ -417,7 +432,10 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
         "mode_shapes",
         shape_figure(
             &r.mode_shapes,
-            "Table 1 design: first four modes at the home pose",
+            &format!(
+                "{}: first four modes at the home pose",
+                capitalise(r.provenance.design_name())
+            ),
         )?,
     );
     md.push_str("\n## Mode shapes at the home pose\n\nUndeformed frame in grey, the mode (scaled) in colour; three orthographic views.\n\n![mode shapes](mode_shapes.png)\n");
@@ -818,7 +836,7 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
     let mut out: Vec<Output> = Vec::new();
     let b = &r.baseline;
     let c = &r.chosen;
-    let base = baseline_label("Table 1 design", &r.baseline_violations);
+    let base = baseline_label(r.provenance.design_name(), &r.baseline_violations);
     let mut md = String::new();
     md.push_str(&format!("# Pareto front: `{}`\n\n", r.provenance.study));
     md.push_str(&provenance_md(&r.provenance));
@@ -866,7 +884,7 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         "pareto",
         plots::pareto_plot(&plot).map_err(|e| RenderError::plot("pareto", e))?,
     );
-    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it was feasible in the run that evaluated it ({}: the solver probes beyond the mass cap and the clearance on purpose). Blue: the front. Red star: the study design (the paper's Table 1 in `studies/pareto.toml`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n", match r.cloud_over_cap {
+    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it was feasible in the run that evaluated it ({}: the solver probes beyond the mass cap and the clearance on purpose). Blue: the front. Red star: the study design ({} of `{}`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n", if r.provenance.design_is_table1 { "the paper's Table 1" } else { "the `[design]`" }, r.provenance.study_file, match r.cloud_over_cap {
         Some(k) => format!("{k} of {} were not: over the cap or colliding", r.cloud.len()),
         None => "some were not; this results.json does not say how many".into(),
     }));
@@ -991,13 +1009,13 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
     md.push_str(&modal_table_md(&c.home_modes));
     md.push_str(&super::fidelity::trust_section_md(&[
         ("Chosen optimum", c),
-        ("Table 1 design", b),
+        (&capitalise(r.provenance.design_name()), b),
     ]));
     md.push_str(&clearance_section(
         &mut out,
         &[
             ("Chosen optimum", "chosen", c),
-            ("Table 1 design", "baseline", b),
+            (&capitalise(r.provenance.design_name()), "baseline", b),
         ],
     )?);
     md.push_str("\nEvery evaluation is in `history.csv` (column `run` = cap index); `results.json` holds everything shown here.\n");

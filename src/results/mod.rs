@@ -29,10 +29,29 @@ use serde::{Deserialize, Serialize};
 pub struct Provenance {
     pub study: String,
     pub study_file: String,
+    /// The study's `[design]` is the paper's Table 1 (every value; reports then say "Table 1
+    /// design", else "study design"). Results written before this field were of Table 1.
+    #[serde(default = "yes")]
+    pub design_is_table1: bool,
     pub study_sha256: String,
     pub version: String,
     pub date: String,
     pub seed: u64,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Provenance {
+    /// How reports name the study's design: "Table 1 design" or "study design".
+    pub fn design_name(&self) -> &'static str {
+        if self.design_is_table1 {
+            "Table 1 design"
+        } else {
+            "study design"
+        }
+    }
 }
 
 pub fn default_objective() -> String {

@@ -135,6 +135,7 @@ pub fn provenance(study: &Study) -> Provenance {
     Provenance {
         study: study.name().to_string(),
         study_file: study.path.display().to_string(),
+        design_is_table1: *study.design() == crate::mechanism::Design::default(),
         study_sha256: study.sha256.clone(),
         version: env!("CARGO_PKG_VERSION").to_string(),
         date: utc_now(),
