@@ -308,27 +308,9 @@ impl Solids {
     /// (for A: x, for B: y; a link moves like its joint point), bounding how fast a
     /// clearance can change with the pose: `|d clearance| <= reach * |d theta|` per angle.
     pub fn reach(&self) -> f64 {
-        let mut r: f64 = 0.0;
-        for (m, b) in self.home.iter().enumerate() {
-            let axis = match component(m) {
-                Component::A => 0,
-                Component::B => 1,
-                Component::Link(i) => {
-                    r = r.max(self.b_home[(i - 1) as usize].norm());
-                    continue;
-                }
-            };
-            let off: f64 = b
-                .centre
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != axis)
-                .map(|(_, c)| c * c)
-                .sum::<f64>()
-                .sqrt();
-            r = r.max(off + b.radius());
-        }
-        r
+        (0..self.home.len())
+            .map(|m| self.member_reach(m).1)
+            .fold(0.0, f64::max)
     }
 }
 
