@@ -23,6 +23,25 @@ use clarabel::solver::{
     SupportedConeT::{NonnegativeConeT, SecondOrderConeT},
 };
 
+/// Why a QP gave no solution (the trust region then counts a failed step and shrinks its
+/// radius: a status of the run, never an error of it).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum QpError {
+    #[error("no epigraph rows")]
+    NoRows,
+    #[error("infeasible constant constraint")]
+    InfeasibleConstant,
+    #[error("trust-region radius {0} is not positive")]
+    Radius(f64),
+    #[error("clarabel setup: {0}")]
+    Setup(String),
+    /// clarabel ended with another status than Solved (or AlmostSolved for the minimax QP).
+    #[error("clarabel status {0}")]
+    Status(String),
+    #[error("clarabel returned a non-finite solution")]
+    NonFinite,
+}
+
 /// t <= c + g'd
 #[derive(Clone, Debug)]
 pub struct QpRow {
@@ -68,10 +87,10 @@ pub fn solve_epigraph_qp(
     linear: &[QpLinear],
     lo: &[f64],
     hi: &[f64],
-) -> Result<QpSolution, String> {
+) -> Result<QpSolution, QpError> {
     let n = lo.len();
     if rows.is_empty() {
-        return Err("no epigraph rows".into());
+        return Err(QpError::NoRows);
     }
     let nz = n + 1;
     // P: upper triangle of blockdiag(B, 0): diagonal only.
@@ -105,7 +124,7 @@ pub fn solve_epigraph_qp(
         let norm = l.a.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm == 0.0 {
             if l.b < 0.0 {
-                return Err("infeasible constant constraint".into());
+                return Err(QpError::InfeasibleConstant);
             }
             continue;
         }
@@ -136,14 +155,14 @@ pub fn solve_epigraph_qp(
         ..DefaultSettings::default()
     };
     let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings)
-        .map_err(|e| format!("clarabel setup: {e:?}"))?;
+        .map_err(|e| QpError::Setup(format!("{e:?}")))?;
     solver.solve();
     let sol = &solver.solution;
     if sol.status != SolverStatus::Solved {
-        return Err(format!("clarabel status {:?}", sol.status));
+        return Err(QpError::Status(format!("{:?}", sol.status)));
     }
     if sol.x.iter().any(|v| !v.is_finite()) {
-        return Err("clarabel returned a non-finite solution".into());
+        return Err(QpError::NonFinite);
     }
     let d: Vec<f64> = (0..n).map(|i| sol.x[i].clamp(lo[i], hi[i])).collect();
     Ok(QpSolution {
@@ -191,13 +210,13 @@ pub struct MinimaxSolution {
     pub linear_multipliers: Vec<f64>,
 }
 
-pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
+pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, QpError> {
     let n = qp.lo.len();
     if qp.rows.is_empty() {
-        return Err("no epigraph rows".into());
+        return Err(QpError::NoRows);
     }
     if !(qp.radius > 0.0) {
-        return Err(format!("trust-region radius {} is not positive", qp.radius));
+        return Err(QpError::Radius(qp.radius));
     }
     let ng = if qp.groups.is_empty() {
         1
@@ -256,7 +275,7 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
         let norm = l.a.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm == 0.0 || !norm.is_finite() {
             if l.b < 0.0 {
-                return Err("infeasible constant constraint".into());
+                return Err(QpError::InfeasibleConstant);
             }
             lin_rows.push(None);
             continue;
@@ -308,7 +327,7 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
         ..DefaultSettings::default()
     };
     let mut solver = DefaultSolver::new(&p, &q, &amat, &b, &cones, settings)
-        .map_err(|e| format!("clarabel setup: {e:?}"))?;
+        .map_err(|e| QpError::Setup(format!("{e:?}")))?;
     solver.solve();
     super::work::add(super::work::Work::Qp, 1);
     super::work::add(super::work::Work::QpIteration, solver.solution.iterations as u64);
@@ -317,10 +336,10 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, String> {
         sol.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved
     ) {
-        return Err(format!("clarabel status {:?}", sol.status));
+        return Err(QpError::Status(format!("{:?}", sol.status)));
     }
     if sol.x.iter().any(|v| !v.is_finite()) {
-        return Err("clarabel returned a non-finite solution".into());
+        return Err(QpError::NonFinite);
     }
     let e: Vec<f64> = (0..n).map(|i| sol.x[i].clamp(qp.lo[i], qp.hi[i])).collect();
     Ok(MinimaxSolution {

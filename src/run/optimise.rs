@@ -18,7 +18,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
     let (problem, replayed) = feasible_problem(study, ctx, rounds_max)?;
     let names = problem.names();
     let poses = problem.poses.len();
-    let solver = make_solver(&o.solver, &o.trust_region);
+    let solver = make_solver(&o.solver, &o.trust_region)?;
     ctx.monitor.note(&format!(
         "optimising `{}`: {} variables, {poses} poses, mass cap {:.3} kg, budget {} evaluations, solver {}{}",
         study.name(),

@@ -106,7 +106,7 @@ pub fn solver_overhead(
         .ok_or_else(|| RunError::Study("the solver benchmark needs an optimise study".into()))?;
     let problem = KedProblem::from_study(study).with_executor(exec.clone());
     super::solve::check_feasible(&problem)?;
-    let solver = make_solver(&o.solver, &o.trust_region);
+    let solver = make_solver(&o.solver, &o.trust_region)?;
     let seed = study.file.study.seed;
     let t = Instant::now();
     let fresh = problem.with_fresh_rows();

@@ -78,14 +78,14 @@ pub fn optimise_refined(
     label: &str,
 ) -> Result<Refined, RunError> {
     let o = study.file.optimise.as_ref().expect("validated");
-    let solver = make_solver(&o.solver, &o.trust_region);
+    let solver = make_solver(&o.solver, &o.trust_region)?;
     let warm = make_solver(
         &o.solver,
         &TrSettings {
             rho_begin: warm_radius(&o.trust_region),
             ..o.trust_region.clone()
         },
-    );
+    )?;
     let rounds_max = o.refine_rounds();
     let tolerance = o.refine_tolerance();
     let n_grid = study.samples.len();

@@ -14,9 +14,11 @@ use crate::optim::trust_region::{TrSettings, TrustRegion};
 use crate::optim::{Evaluator, Problem, Record, Solver, SolverOutcome};
 use crate::study::Study;
 
-/// A solver by its study name.
-pub fn make_solver(name: &str, tr: &TrSettings) -> Box<dyn Solver> {
-    match name {
+/// A solver by its study name (one of [`crate::study::SOLVERS`], which studies are validated
+/// against); any other name is an error, never a silent default.
+pub fn make_solver(name: &str, tr: &TrSettings) -> Result<Box<dyn Solver>, RunError> {
+    Ok(match name {
+        "trust-region" => Box::new(TrustRegion::new(tr.clone())),
         "tr-unstructured" => Box::new(TrustRegion::baseline(tr.clone())),
         // The previous main solver, for comparison: its own defaults, with the study's radii.
         "tr-diagonal" => Box::new(DiagonalTrustRegion::new(DiagonalSettings {
@@ -31,8 +33,13 @@ pub fn make_solver(name: &str, tr: &TrSettings) -> Box<dyn Solver> {
         "pso" => Box::new(Pso {
             settings: Default::default(),
         }),
-        _ => Box::new(TrustRegion::new(tr.clone())),
-    }
+        other => {
+            return Err(RunError::Study(format!(
+                "`{other}` is not a solver (expected one of: {})",
+                crate::study::SOLVERS.join(", ")
+            )))
+        }
+    })
 }
 
 /// The study's problem on the context's executor, refused if infeasible ([`check_feasible`]),
@@ -182,4 +189,22 @@ pub fn convergence(history: &[Record]) -> Vec<(usize, f64)> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One list of solver names: every name a study may give builds the solver of that name,
+    /// and any other name is refused (it used to fall back to the trust region).
+    #[test]
+    fn every_study_solver_name_builds_that_solver_and_no_other_name_does() {
+        let tr = TrSettings::default();
+        for name in crate::study::SOLVERS {
+            let s = make_solver(name, &tr).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(s.name(), name);
+        }
+        assert!(make_solver("trust_region", &tr).is_err());
+        assert!(make_solver("", &tr).is_err());
+    }
 }

@@ -62,7 +62,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<SolversResults>, Run
     let mut k = 0;
     let mut best_of_all: Option<(String, u64, crate::optim::Record)> = None;
     for name in &spec.solvers {
-        let solver = make_solver(name, &o.trust_region);
+        let solver = make_solver(name, &o.trust_region)?;
         for &seed in &spec.seeds {
             if ctx.interrupted() {
                 break;

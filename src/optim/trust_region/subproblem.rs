@@ -136,7 +136,7 @@ pub struct Step {
     pub mass_multiplier: f64,
     /// QPs solved and whether any failed.
     pub qps: usize,
-    pub qp_error: Option<String>,
+    pub qp_error: Option<crate::optim::qp::QpError>,
 }
 
 /// PSD part of a symmetric matrix (negative eigenvalues set to zero).
