@@ -9,6 +9,7 @@ pub mod problem;
 pub mod problems;
 pub mod pso;
 pub mod qp;
+pub mod sampling;
 pub mod solver;
 #[cfg(test)]
 pub(crate) mod test_problems;

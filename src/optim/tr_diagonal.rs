@@ -9,14 +9,12 @@
 //! and deterministic apart from the parallel initial batch, whose records are appended in
 //! a fixed order by the evaluator; so a seed gives the same history for any thread count.
 
-use rand::seq::SliceRandom;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 use super::diag_model::QuadModels;
 use super::evaluator::{Evaluator, Record};
 use super::problem::Aggregate;
 use super::qp::{solve_epigraph_qp, QpLinear, QpRow};
+pub use super::sampling::latin_hypercube;
 use super::solver::{RunBest, Scaling, Solver, SolverOutcome, Status};
 
 /// Optional global phase feeding start points to the trust-region runs.
@@ -968,20 +966,6 @@ fn dist_inf(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
         .fold(0.0f64, |acc, (x, y)| acc.max((x - y).abs()))
-}
-
-/// Seeded Latin hypercube in [0, 1]^n.
-pub fn latin_hypercube(n: usize, k: usize, seed: u64) -> Vec<Vec<f64>> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut pts = vec![vec![0.0; n]; k];
-    for i in 0..n {
-        let mut perm: Vec<usize> = (0..k).collect();
-        perm.shuffle(&mut rng);
-        for (j, p) in pts.iter_mut().enumerate() {
-            p[i] = (perm[j] as f64 + rng.random::<f64>()) / k as f64;
-        }
-    }
-    pts
 }
 
 impl DiagonalTrustRegion {

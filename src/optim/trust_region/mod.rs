@@ -36,7 +36,7 @@ use geometry::dist;
 use model::{Kkt, Quadratic};
 use subproblem::{Feasible, RowRule, StepSettings};
 
-pub use super::tr_diagonal::latin_hypercube;
+pub use super::sampling::latin_hypercube;
 
 /// The global phase around the local trust-region runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
