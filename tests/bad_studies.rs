@@ -296,6 +296,27 @@ const CASES: &[(&str, &str, usize, usize, &[&str])] = &[
         &["integer `-5`", "non-negative integer"],
     ),
     (
+        "modulus_in_gpa",
+        "design.material.e",
+        6,
+        28,
+        &["`e` = 206 Pa", "in GPa? then write 206e9"],
+    ),
+    (
+        "section_in_mm",
+        "design.a_arm.w",
+        6,
+        11,
+        &["`a_arm.w` = 14 m", "in millimetres it would be 0.014"],
+    ),
+    (
+        "density_in_g_per_cm3",
+        "design.material.rho",
+        6,
+        14,
+        &["`rho` = 7.85 kg/m^3", "in g/cm^3? then write 7850"],
+    ),
+    (
         "negative_density",
         "design.material.rho",
         6,
