@@ -730,6 +730,7 @@ fn solver_section(os: &Study, exec: &Executor) -> Result<Value, CliError> {
         "solver_ms_per_evaluation": o.solver_per_evaluation_ms(),
         "model_ms_per_evaluation": o.model_per_evaluation_ms(),
         "solver_ms_per_iteration": o.solver_per_iteration_ms(),
+        "work": {"qps": o.qps, "qp_iterations": o.qp_iterations, "sign_fits": o.sign_fits, "sign_iterations": o.sign_iterations},
         "synthetic": synth,
     }))
 }
@@ -747,7 +748,9 @@ fn solver_markdown(sv: &Value) -> String {
          | per evaluation [ms] | {:.3} | {:.3} |\n\
          | per iteration [ms] | {:.3} | |\n\
          | of the solver's time: the clearance rows it linearises [s] | {:.3} | |\n\n\
-         The first (real) run took {:.2} s.\n\n\
+         The first (real) run took {:.2} s. The solver's work in one replay (`optim::work`, the \
+         same on every machine): {} clarabel QPs with {} interior-point iterations, {} branch-sign \
+         fits with {} Levenberg-Marquardt iterations.\n\n\
          Synthetic max-min of quadratics (`optim::problems::synthetic`, evaluations cost \
          microseconds, so the wall time is the solver's), default trust region, budget 20 (n + 1):\n\n\
          | n | poses | evaluations | iterations | wall [s] | per iteration [ms] |\n|---:|---:|---:|---:|---:|---:|\n",
@@ -767,6 +770,10 @@ fn solver_markdown(sv: &Value) -> String {
         f(&sv["solver_ms_per_iteration"]),
         f(&sv["clearance_rows_s"]),
         f(&sv["run_s"]),
+        sv["work"]["qps"],
+        sv["work"]["qp_iterations"],
+        sv["work"]["sign_fits"],
+        sv["work"]["sign_iterations"],
     );
     for r in sv["synthetic"].as_array().into_iter().flatten() {
         s += &format!(
