@@ -5,7 +5,9 @@
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let path = args.next().unwrap_or_else(|| "studies/optimise.toml".into());
+    let path = args
+        .next()
+        .unwrap_or_else(|| "studies/optimise.toml".into());
     let replays: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(5);
     let study = kedopt::study::Study::load(std::path::Path::new(&path)).expect("study");
     let exec = kedopt::exec::Executor::tuned();

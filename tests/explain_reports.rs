@@ -371,10 +371,23 @@ fn an_edited_design_is_named_the_study_design() {
     paper.provenance.design_is_table1 = false;
     paper.provenance.study_file = "studies/edited.toml".into();
     let edited = file(&render::paper(&paper).unwrap(), "report.md");
-    assert!(edited.contains("Design: the study's own (`[design]` of `studies/edited.toml`)"), "{edited}");
-    assert!(!edited.contains("the reconstruction \
-         is stiffer"), "{edited}");
-    assert!(!edited.replace("of the Table 1 design;", "").contains("Table 1 design"), "{edited}");
+    assert!(
+        edited.contains("Design: the study's own (`[design]` of `studies/edited.toml`)"),
+        "{edited}"
+    );
+    assert!(
+        !edited.contains(
+            "the reconstruction \
+         is stiffer"
+        ),
+        "{edited}"
+    );
+    assert!(
+        !edited
+            .replace("of the Table 1 design;", "")
+            .contains("Table 1 design"),
+        "{edited}"
+    );
     let mut pareto: ParetoResults = read("pareto");
     pareto.provenance.design_is_table1 = false;
     pareto.provenance.study_file = "studies/other.toml".into();

@@ -392,7 +392,10 @@ pub fn bench(
     ];
     let mut targets = targets;
     if let Some(sj) = &solver_j {
-        let (se, me) = (f(&sj["solver_ms_per_evaluation"]), f(&sj["model_ms_per_evaluation"]));
+        let (se, me) = (
+            f(&sj["solver_ms_per_evaluation"]),
+            f(&sj["model_ms_per_evaluation"]),
+        );
         targets.push((
             "solver time per evaluation <= the model's (optimise study, replayed)",
             se <= me,
@@ -709,13 +712,16 @@ fn solver_section(os: &Study, exec: &Executor) -> Result<Value, CliError> {
     let mut synth = Vec::new();
     for (n, m) in [(17usize, 49usize), (50, 50)] {
         let budget = 20 * (n + 1);
-        let (wall, iters, evals) = crate::run::overhead::synthetic_overhead(&tr, n, m, budget, REPLAYS);
+        let (wall, iters, evals) =
+            crate::run::overhead::synthetic_overhead(&tr, n, m, budget, REPLAYS);
         let per_it = 1e3 * wall / iters.max(1) as f64;
         eprintln!(
             "solver, synthetic n = {n}, {m} poses: {evals} evaluations, {iters} iterations, {wall:.3} s ({per_it:.2} ms/iteration)"
         );
-        synth.push(json!({"n": n, "poses": m, "budget": budget, "evaluations": evals,
-            "iterations": iters, "wall_s": wall, "ms_per_iteration": per_it}));
+        synth.push(
+            json!({"n": n, "poses": m, "budget": budget, "evaluations": evals,
+            "iterations": iters, "wall_s": wall, "ms_per_iteration": per_it}),
+        );
     }
     Ok(json!({
         "study": os.name(),

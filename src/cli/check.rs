@@ -485,9 +485,19 @@ mod tests {
         assert_eq!(bad(compare(&base, &base, &tol).unwrap()), 0);
         let lower = front(&[75.0 * 0.98, 180.0, 245.0 * 0.98]);
         let rows = compare(&lower, &base, &tol).unwrap();
-        let failed: Vec<String> = rows.iter().filter(|r| !r.ok).map(|r| r.quantity.clone()).collect();
-        assert!(failed.iter().any(|q| q.contains("14.000 kg: F")), "{failed:?}");
-        assert!(failed.iter().any(|q| q.contains("30.000 kg: certified F")), "{failed:?}");
+        let failed: Vec<String> = rows
+            .iter()
+            .filter(|r| !r.ok)
+            .map(|r| r.quantity.clone())
+            .collect();
+        assert!(
+            failed.iter().any(|q| q.contains("14.000 kg: F")),
+            "{failed:?}"
+        );
+        assert!(
+            failed.iter().any(|q| q.contains("30.000 kg: certified F")),
+            "{failed:?}"
+        );
         assert!(!failed.iter().any(|q| q.contains("22.000")), "{failed:?}");
         let mut short = base.clone();
         short["front"].as_array_mut().unwrap().pop();
@@ -498,6 +508,9 @@ mod tests {
             .map(|r| r.quantity)
             .collect();
         assert!(failed.contains(&"front points".to_string()), "{failed:?}");
-        assert!(failed.iter().any(|q| q.contains("30.000 kg: F")), "{failed:?}");
+        assert!(
+            failed.iter().any(|q| q.contains("30.000 kg: F")),
+            "{failed:?}"
+        );
     }
 }

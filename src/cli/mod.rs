@@ -189,7 +189,13 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             solver,
         } => {
             let solver = solver.map(|p| Study::load(&p)).transpose()?;
-            bench::bench(&Study::load(&study)?, solver.as_ref(), json, out, &executor())
+            bench::bench(
+                &Study::load(&study)?,
+                solver.as_ref(),
+                json,
+                out,
+                &executor(),
+            )
         }
         Command::Validate { study } => {
             let s = Study::load(&study)?;

@@ -264,7 +264,11 @@ pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> 
     }
     let (overlap, n, edges) = least_overlap_axis(a, b);
     if overlap >= 0.0 {
-        return if -overlap < cut { Ok(-overlap) } else { Err(-overlap) };
+        return if -overlap < cut {
+            Ok(-overlap)
+        } else {
+            Err(-overlap)
+        };
     }
     let gap = -overlap;
     if gap >= cut {

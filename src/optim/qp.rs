@@ -330,7 +330,10 @@ pub fn solve_minimax_qp(qp: &MinimaxQp) -> Result<MinimaxSolution, QpError> {
         .map_err(|e| QpError::Setup(format!("{e:?}")))?;
     solver.solve();
     super::work::add(super::work::Work::Qp, 1);
-    super::work::add(super::work::Work::QpIteration, solver.solution.iterations as u64);
+    super::work::add(
+        super::work::Work::QpIteration,
+        solver.solution.iterations as u64,
+    );
     let sol = &solver.solution;
     if !matches!(
         sol.status,
@@ -535,10 +538,16 @@ mod tests {
     #[test]
     fn rows_outside_the_trust_region_change_nothing() {
         let g = [3.0, 4.0];
-        let rows = vec![QpRow { c: 0.0, g: g.to_vec() }];
+        let rows = vec![QpRow {
+            c: 0.0,
+            g: g.to_vec(),
+        }];
         let r = 0.1;
         let d0 = [0.05, 0.0];
-        let far = [QpLinear { a: vec![1.0, 1.0], b: 5.0 }];
+        let far = [QpLinear {
+            a: vec![1.0, 1.0],
+            b: 5.0,
+        }];
         let s = solve_minimax_qp(&MinimaxQp {
             rows: &rows,
             groups: &[],
@@ -552,9 +561,15 @@ mod tests {
         })
         .unwrap();
         let want = [r * 0.6 - 0.05, r * 0.8];
-        assert!((s.e[0] - want[0]).abs() < 1e-6 && (s.e[1] - want[1]).abs() < 1e-6, "{s:?}");
+        assert!(
+            (s.e[0] - want[0]).abs() < 1e-6 && (s.e[1] - want[1]).abs() < 1e-6,
+            "{s:?}"
+        );
         assert_eq!(s.linear_multipliers, vec![0.0]);
-        let cut = [QpLinear { a: vec![0.0, 2.0], b: 0.02 }];
+        let cut = [QpLinear {
+            a: vec![0.0, 2.0],
+            b: 0.02,
+        }];
         let s = solve_minimax_qp(&MinimaxQp {
             rows: &rows,
             groups: &[],
@@ -567,7 +582,10 @@ mod tests {
             radius: r,
         })
         .unwrap();
-        assert!((s.e[0] - 0.02).abs() < 1e-6 && (s.e[1] - 0.01).abs() < 1e-6, "{s:?}");
+        assert!(
+            (s.e[0] - 0.02).abs() < 1e-6 && (s.e[1] - 0.01).abs() < 1e-6,
+            "{s:?}"
+        );
         assert!(s.linear_multipliers[0] > 1e-3, "{s:?}");
     }
 }

@@ -9,7 +9,6 @@
 //! and deterministic apart from the parallel initial batch, whose records are appended in
 //! a fixed order by the evaluator; so a seed gives the same history for any thread count.
 
-
 use super::diag_model::QuadModels;
 use super::evaluator::{Evaluator, Record};
 use super::problem::Aggregate;

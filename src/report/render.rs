@@ -383,7 +383,7 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
              above compares two different designs and its gaps say nothing about the reconstruction.\n",
         );
     } else {
-    md.push_str(&format!(
+        md.push_str(&format!(
         "\nThe paper's figures are lost, so the exact shape of its actuated components is unknown; \
          `seed-2015` (docs/model.md) is a reconstruction that honours every number the text gives. Its first four \
          frequencies are {lo:+.1} % to {hi:+.1} % off the paper's KED values (first mode {:+.1} %): the reconstruction \
@@ -417,7 +417,13 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
     let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
-    let names = map_figures(&mut out, &r.map, &capitalise(r.provenance.design_name()), "map_", &marks)?;
+    let names = map_figures(
+        &mut out,
+        &r.map,
+        &capitalise(r.provenance.design_name()),
+        "map_",
+        &marks,
+    )?;
     md.push_str(&format!(
         "\n![f1 to f4 over the workspace]({}.png)\n\nSingle maps: {}.\n",
         names.last().unwrap(),

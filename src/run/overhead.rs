@@ -99,11 +99,10 @@ pub fn solver_overhead(
     exec: &Executor,
     replays: usize,
 ) -> Result<Overhead, RunError> {
-    let o = study
-        .file
-        .optimise
-        .as_ref()
-        .ok_or_else(|| RunError::Study("the solver benchmark needs an optimise study".into()))?;
+    let o =
+        study.file.optimise.as_ref().ok_or_else(|| {
+            RunError::Study("the solver benchmark needs an optimise study".into())
+        })?;
     let problem = KedProblem::from_study(study).with_executor(exec.clone());
     super::solve::check_feasible(&problem)?;
     let solver = make_solver(&o.solver, &o.trust_region)?;

@@ -839,10 +839,7 @@ pub fn plausibility_warnings(f: &StudyFile) -> Vec<(String, String)> {
     }
     if let Some(o) = &f.optimise {
         let mut top = d.clone();
-        let ok = o
-            .variables
-            .iter()
-            .all(|(k, b)| top.set(k, b.upper).is_ok());
+        let ok = o.variables.iter().all(|(k, b)| top.set(k, b.upper).is_ok());
         if ok && positive(o.mass_max_kg) {
             let heaviest = top.mass();
             if heaviest.is_finite() && o.mass_max_kg > 2.0 * heaviest {
@@ -1426,21 +1423,44 @@ mod tests {
     fn unit_slips_are_refused_with_their_key_and_line() {
         let head = "[study]\nname = \"u\"\nkind = \"paper\"\n";
         let cases = [
-            ("[design]\na_arm = { w = 14, h = 70 }\n", "design.a_arm.w", 5, "millimetres"),
-            ("[design.material]\ne = 206\ng = 80e9\nrho = 7850\n", "design.material.e", 5, "GPa"),
-            ("[design.material]\ne = 206e9\ng = 80e9\nrho = 7.85\n", "design.material.rho", 7, "g/cm^3"),
+            (
+                "[design]\na_arm = { w = 14, h = 70 }\n",
+                "design.a_arm.w",
+                5,
+                "millimetres",
+            ),
+            (
+                "[design.material]\ne = 206\ng = 80e9\nrho = 7850\n",
+                "design.material.e",
+                5,
+                "GPa",
+            ),
+            (
+                "[design.material]\ne = 206e9\ng = 80e9\nrho = 7.85\n",
+                "design.material.rho",
+                7,
+                "g/cm^3",
+            ),
             ("[design]\nr1 = 60\n", "design.r1", 5, "millimetres"),
         ];
         for (body, key, line, hint) in cases {
             let src = format!("{head}{body}");
-            let e = Study::from_source("u.toml", &src).err().unwrap_or_else(|| panic!("accepted: {body}"));
+            let e = Study::from_source("u.toml", &src)
+                .err()
+                .unwrap_or_else(|| panic!("accepted: {body}"));
             let d = &e.diagnostics()[0];
             assert_eq!((d.key.as_str(), d.line), (key, line), "{e}");
             assert!(d.message.contains(hint), "{e}");
         }
-        let opt = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/optimise.toml")).unwrap();
+        let opt = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/studies/optimise.toml"
+        ))
+        .unwrap();
         let bound = opt.replace("r1 = { lower = 0.042,", "r1 = { lower = 42.0,");
-        let e = Study::from_source("o.toml", &bound).err().expect("a bound in mm is refused");
+        let e = Study::from_source("o.toml", &bound)
+            .err()
+            .expect("a bound in mm is refused");
         assert_eq!(e.diagnostics()[0].key, "optimise.variables.r1.lower", "{e}");
         let grams = opt.replace("mass_max_kg = 22.318", "mass_max_kg = 22318");
         let s = Study::from_source("o.toml", &grams).expect("a cap in grams only warns");
@@ -1448,16 +1468,24 @@ mod tests {
         assert_eq!(w.len(), 1, "{w:?}");
         assert_eq!(w[0].key, "optimise.mass_max_kg");
         // the shipped studies raise no warning
-        assert!(Study::from_source("o.toml", &opt).unwrap().warnings().is_empty());
+        assert!(Study::from_source("o.toml", &opt)
+            .unwrap()
+            .warnings()
+            .is_empty());
     }
 
     /// A section side longer than its member's span warns (a block, not a beam), naming the
     /// group.
     #[test]
     fn a_section_longer_than_its_span_warns() {
-        let src = "[study]\nname = \"u\"\nkind = \"paper\"\n[design]\na_post = { w = 0.2, h = 0.07 }\n";
+        let src =
+            "[study]\nname = \"u\"\nkind = \"paper\"\n[design]\na_post = { w = 0.2, h = 0.07 }\n";
         let s = Study::from_source("u.toml", src).unwrap();
         let w = s.warnings();
-        assert!(w.iter().any(|d| d.key == "design.a_post" && d.message.contains("span")), "{w:?}");
+        assert!(
+            w.iter()
+                .any(|d| d.key == "design.a_post" && d.message.contains("span")),
+            "{w:?}"
+        );
     }
 }

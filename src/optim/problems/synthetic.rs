@@ -27,7 +27,9 @@ impl MaxMinQuadratics {
     pub fn new(n: usize, m: usize, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut vec_in = |lo: f64, hi: f64| -> Vec<f64> {
-            (0..n).map(|_| lo + (hi - lo) * rng.random::<f64>()).collect()
+            (0..n)
+                .map(|_| lo + (hi - lo) * rng.random::<f64>())
+                .collect()
         };
         let mut b = Vec::with_capacity(m);
         let (mut g, mut h, mut c) = (Vec::new(), Vec::new(), Vec::new());

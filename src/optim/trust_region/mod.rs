@@ -588,13 +588,7 @@ impl<'e, 'p> Ctx<'e, 'p> {
     /// Fit the pose models, and for crossing pairs (Min objective, second values at every
     /// point, the two values within `mode_gap` somewhere in the set) the sum and the signed
     /// gap, with one KKT inverse: one right-hand side per modelled quantity.
-    fn fit(
-        &self,
-        kkt: Kkt,
-        y: &[YPoint],
-        base: Vec<f64>,
-        old: Option<&Models>,
-    ) -> (Kkt, Models) {
+    fn fit(&self, kkt: Kkt, y: &[YPoint], base: Vec<f64>, old: Option<&Models>) -> (Kkt, Models) {
         let npose = y[0].vals.len();
         let m = y.len();
         let n = self.n;
@@ -1305,7 +1299,13 @@ impl Ctx<'_, '_> {
             .history()
             .iter()
             .filter(|r| r.feasible && r.objective.is_some())
-            .map(|r| (self.sc.to_unit(&r.x), r.objective.unwrap_or(f64::NEG_INFINITY), r.id))
+            .map(|r| {
+                (
+                    self.sc.to_unit(&r.x),
+                    r.objective.unwrap_or(f64::NEG_INFINITY),
+                    r.id,
+                )
+            })
             .filter(|(u, _, _)| dist(u, ub) >= far && from.iter().all(|f| dist(u, f) >= far))
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.cmp(&a.2)))
             .map(|(u, _, _)| u)
