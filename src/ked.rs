@@ -206,7 +206,9 @@ impl ClearanceConstraint {
         gradients: bool,
     ) -> Vec<ExplicitRow> {
         let key = crate::optim::evaluator::cache_key(x);
-        let learnt = self.critical.lock().expect("rows").len();
+        // one snapshot of the learnt rows serves the memo's key and the rows themselves
+        let crit = self.critical.lock().expect("rows").clone();
+        let learnt = crit.len();
         if let Some(hit) = self
             .row_memo
             .lock()
@@ -217,7 +219,7 @@ impl ClearanceConstraint {
             return hit.3.clone();
         }
         let t0 = std::time::Instant::now();
-        let r = self.rows_inner(x, design, keys, gradients);
+        let r = self.rows_inner(crit, x, design, keys, gradients);
         self.spend(1, t0);
         let mut memo = self.row_memo.lock().expect("row memo");
         if memo.len() >= ROW_MEMO {
@@ -228,12 +230,12 @@ impl ClearanceConstraint {
     }
     fn rows_inner(
         &self,
+        crit: Vec<((usize, usize), Pose)>,
         x: &[f64],
         design: &Design,
         keys: &[&'static str],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
-        let crit = self.critical.lock().expect("rows").clone();
         if crit.is_empty() {
             return vec![];
         }

@@ -18,18 +18,7 @@ use crate::study::Study;
 /// The optimise run a certification's cost is set against: the default budget.
 const CERT_RUN_EVALUATIONS: usize = 600;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
+use crate::run::solvers::median;
 
 fn rt(e: impl std::fmt::Display) -> CliError {
     CliError::Runtime(e.to_string())

@@ -12,22 +12,12 @@
 use std::time::Instant;
 
 use super::solve::make_solver;
+use super::solvers::median;
 use super::RunError;
 use crate::exec::Executor;
 use crate::ked::KedProblem;
-use crate::optim::{Evaluator, Problem, Record, Solver};
+use crate::optim::{Evaluator, Problem, Record, Solver, SolverOutcome};
 use crate::study::Study;
-
-/// Median of a non-empty slice (sorted in place).
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
 
 /// CPU time of the calling thread [s] (less noisy than the wall clock on a shared VM).
 fn thread_cpu_s() -> f64 {
@@ -84,11 +74,12 @@ impl Overhead {
     }
 }
 
-fn best_f(h: &[Record]) -> f64 {
-    h.iter()
-        .filter(|r| r.feasible)
-        .filter_map(|r| r.objective)
-        .fold(f64::NEG_INFINITY, f64::max)
+/// The best feasible F a solver run reports.
+fn best_f(out: &SolverOutcome) -> f64 {
+    out.best
+        .as_ref()
+        .and_then(|r| r.objective)
+        .unwrap_or(f64::NEG_INFINITY)
 }
 
 /// Run the study's solver once on its problem (its `[optimise]` budget, no refinement rounds
@@ -114,7 +105,7 @@ pub fn solver_overhead(
     let run_s = t.elapsed().as_secs_f64();
     let history = ev.history().to_vec();
     drop(ev);
-    let f_run = best_f(&history);
+    let f_run = best_f(&out);
     let mut solver_s = Vec::new();
     let mut rows_s = Vec::new();
     let mut cpu_s = Vec::new();
@@ -128,13 +119,13 @@ pub fn solver_overhead(
         let t = Instant::now();
         let c = thread_cpu_s();
         let w0 = crate::optim::work::snapshot();
-        let _ = solver.run(&mut ev, seed);
+        let replayed = solver.run(&mut ev, seed);
         let w1 = crate::optim::work::snapshot();
         cpu_s.push(thread_cpu_s() - c);
         work = std::array::from_fn(|i| w1[i] - w0[i]);
         solver_s.push(t.elapsed().as_secs_f64());
         rows_s.push(fresh.clearance.cost().rows_s - before);
-        faithful &= best_f(ev.history()) == f_run && ev.replay_left() == 0;
+        faithful &= best_f(&replayed) == f_run && ev.replay_left() == 0;
     }
     let designs: Vec<&Record> = history.iter().filter(|r| r.was_evaluated()).collect();
     let mut model_s = Vec::new();

@@ -669,15 +669,16 @@ impl<'e, 'p> Ctx<'e, 'p> {
                             .as_ref()
                             .map(|(sq, lq)| (sq.shifted(sh), lq.shifted(sh)))
                     });
+                    // the previous signed gap at the points (moved to this centre)
+                    let prior: Option<Vec<f64>> = prev
+                        .as_ref()
+                        .map(|(_, lq)| delta.iter().map(|d| lq.value(d)).collect());
                     let Some(j) = slot[p] else {
                         // far from any crossing: the sides the previous model gave, or all on
                         // the centre's
                         let plus = vec![1.0; m];
-                        let signs = match &prev {
-                            Some((_, lq)) => {
-                                let prior: Vec<f64> = delta.iter().map(|d| lq.value(d)).collect();
-                                branches::keep_prior_sides(&prior, &gap, &plus)
-                            }
+                        let signs = match &prior {
+                            Some(prior) => branches::keep_prior_sides(prior, &gap, &plus),
                             None => plus,
                         };
                         let signed: Vec<f64> = (0..m).map(|k| signs[k] * gap[k]).collect();
@@ -686,9 +687,8 @@ impl<'e, 'p> Ctx<'e, 'p> {
                     // warm start: where the previous signed gap (moved to this centre) still
                     // explains every point's gap to within a fifth, its sides are the fit's
                     // answer and no fit is needed
-                    if let Some((_, lq)) = &prev {
-                        let prior: Vec<f64> = delta.iter().map(|d| lq.value(d)).collect();
-                        if branches::prior_explains(&prior, &gap) {
+                    if let Some(prior) = &prior {
+                        if branches::prior_explains(prior, &gap) {
                             let signed: Vec<f64> = (0..m)
                                 .map(|k| if prior[k] < 0.0 { -gap[k] } else { gap[k] })
                                 .collect();
@@ -713,8 +713,8 @@ impl<'e, 'p> Ctx<'e, 'p> {
                     // on the solvers study's five starts, point-by-point sides took a median
                     // 169 evaluations to 99 % of the optimum, the whole-set flip 119.
                     let mut signed: Vec<f64> = (0..m).map(|k| fitted[k] * gap[k]).collect();
-                    if let Some((_, lq)) = &prev {
-                        let agree: f64 = (0..m).map(|k| lq.value(&delta[k]) * signed[k]).sum();
+                    if let Some(prior) = &prior {
+                        let agree: f64 = (0..m).map(|k| prior[k] * signed[k]).sum();
                         if agree < 0.0 {
                             signed.iter_mut().for_each(|v| *v = -*v);
                         }
@@ -1242,23 +1242,13 @@ impl<'e, 'p> Ctx<'e, 'p> {
             if left < need {
                 break;
             }
-            let u0 = if elsewhere {
+            let (u0, fu) = if elsewhere {
                 match self.distant_start(&from, &ub) {
-                    Some(u) => u,
+                    Some(start) => start,
                     None => break,
                 }
             } else {
-                ub.clone()
-            };
-            let fu = if elsewhere {
-                self.ev
-                    .history()
-                    .iter()
-                    .find(|rec| self.sc.to_unit(&rec.x) == u0)
-                    .and_then(|rec| rec.objective)
-                    .unwrap_or(fb)
-            } else {
-                fb
+                (ub.clone(), fb)
             };
             let msg = format!(
                 "{}: restart {} from {}F = {fu:.6} with radius {} ({} evaluations left)",
@@ -1288,12 +1278,10 @@ impl<'e, 'p> Ctx<'e, 'p> {
         }
         status
     }
-}
 
-impl Ctx<'_, '_> {
     /// The best feasible evaluated point at least twice the initial radius from the best
-    /// point `ub` and from every point in `from` (unit variables), if any.
-    fn distant_start(&self, from: &[Vec<f64>], ub: &[f64]) -> Option<Vec<f64>> {
+    /// point `ub` and from every point in `from` (unit variables), with its F, if any.
+    fn distant_start(&self, from: &[Vec<f64>], ub: &[f64]) -> Option<(Vec<f64>, f64)> {
         let far = 2.0 * self.s.rho_begin;
         self.ev
             .history()
@@ -1308,7 +1296,7 @@ impl Ctx<'_, '_> {
             })
             .filter(|(u, _, _)| dist(u, ub) >= far && from.iter().all(|f| dist(u, f) >= far))
             .max_by(|a, b| a.1.total_cmp(&b.1).then(b.2.cmp(&a.2)))
-            .map(|(u, _, _)| u)
+            .map(|(u, f, _)| (u, f))
     }
 }
 
