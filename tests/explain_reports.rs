@@ -393,5 +393,12 @@ fn an_edited_design_is_named_the_study_design() {
     pareto.provenance.study_file = "studies/other.toml".into();
     let md = file(&render::pareto(&pareto).unwrap(), "report.md");
     assert!(!md.contains("Table 1 design"), "{md}");
-    assert!(md.contains("`studies/other.toml`"), "{md}");
+    assert!(
+        md.contains("Red star: the study design (the `[design]` in `studies/other.toml`)"),
+        "{md}"
+    );
+    assert!(
+        md.contains("were not: over the cap or colliding: the solver probes"),
+        "{md}"
+    );
 }

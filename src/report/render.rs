@@ -890,10 +890,20 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         "pareto",
         plots::pareto_plot(&plot).map_err(|e| RenderError::plot("pareto", e))?,
     );
-    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it was feasible in the run that evaluated it ({}: the solver probes beyond the mass cap and the clearance on purpose). Blue: the front. Red star: the study design ({} of `{}`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n", if r.provenance.design_is_table1 { "the paper's Table 1" } else { "the `[design]`" }, r.provenance.study_file, match r.cloud_over_cap {
-        Some(k) => format!("{k} of {} were not: over the cap or colliding", r.cloud.len()),
+    let cloud = match r.cloud_over_cap {
+        Some(k) => format!(
+            "{k} of {} were not: over the cap or colliding",
+            r.cloud.len()
+        ),
         None => "some were not; this results.json does not say how many".into(),
-    }));
+    };
+    let design = if r.provenance.design_is_table1 {
+        "the paper's Table 1"
+    } else {
+        "the `[design]`"
+    };
+    let file = &r.provenance.study_file;
+    md.push_str(&format!("\n![Pareto front](pareto.png)\n\nGrey dots: every design evaluated, at its mass and F, whether or not it was feasible in the run that evaluated it ({cloud}: the solver probes beyond the mass cap and the clearance on purpose). Blue: the front. Red star: the study design ({design} in `{file}`). Green: the front point nearest the reference mass `[optimise] mass_max_kg`, analysed below.\n"));
     md.push_str("\n## Front points\n\n");
     let keys: Vec<String> = r
         .front
