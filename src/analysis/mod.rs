@@ -7,6 +7,7 @@ pub mod dense;
 pub mod schedule;
 pub mod session;
 pub mod shift;
+pub mod stiffness;
 
 pub use dense::{
     pose_frequencies_dense, pose_modes, to_faer, workspace_frequencies_dense, PoseModes,
@@ -16,6 +17,7 @@ pub use schedule::{
     WARM_CHAIN,
 };
 pub use session::{FastModel, PoseSession, SHIFT_HINTS};
+pub use stiffness::{tool_stiffness_dense, StiffnessValues, ToolLoad, ToolStiffness};
 
 use crate::fe::FeError;
 use crate::kinematics::Pose;

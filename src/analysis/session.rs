@@ -5,6 +5,7 @@
 use std::sync::{Arc, Mutex};
 
 use super::shift::ShiftSteps;
+use super::stiffness::{ToolLoad, ToolStiffness};
 use super::AnalysisError;
 use crate::fe::plan::{AssemblyPlan, PlanWorkspace, Remap};
 use crate::kinematics::Pose;
@@ -173,6 +174,7 @@ impl FastModel {
             out: FastEigen::empty(),
             prev: FastEigen::empty(),
             have_prev: false,
+            rhs: Vec::new(),
         }
     }
 }
@@ -205,6 +207,8 @@ pub struct PoseSession<'a> {
     out: FastEigen,
     prev: FastEigen,
     have_prev: bool,
+    /// Load columns of the static solve at the tool (made on first use).
+    rhs: Vec<f64>,
 }
 
 impl PoseSession<'_> {
@@ -307,6 +311,52 @@ impl PoseSession<'_> {
         }
         self.solver.solve_prepared_into(nev, mode, &mut self.out)?;
         Ok(())
+    }
+
+    /// The static response at the tool at one pose ([`super::stiffness`]): the frame, the
+    /// assembly into the solver's envelope, one Cholesky of K (no modal solve).
+    pub fn stiffness(
+        &mut self,
+        pose: Pose,
+        load: &ToolLoad,
+    ) -> Result<ToolStiffness, AnalysisError> {
+        self.reset();
+        let mech = build(&self.model.design, pose, self.model.model)?;
+        self.assemble_prepared(&mech.frame, 1)?;
+        self.tool_response(&mech, load)
+    }
+
+    /// The lowest `nev` frequencies [Hz] and the static response at the tool at one pose, on
+    /// one assembly (cold start, as [`PoseSession::frequencies`] without `warm`; the
+    /// frequencies are the same bits).
+    pub fn frequencies_and_stiffness(
+        &mut self,
+        pose: Pose,
+        nev: usize,
+        load: &ToolLoad,
+    ) -> Result<(Vec<f64>, ToolStiffness), AnalysisError> {
+        self.reset();
+        let mech = build(&self.model.design, pose, self.model.model)?;
+        self.assemble_prepared(&mech.frame, nev)?;
+        self.solve_values(nev, SolveMode::Values)?;
+        let f = self.out.values.iter().map(|&l| hz(l)).collect();
+        Ok((f, self.tool_response(&mech, load)?))
+    }
+
+    fn tool_response(
+        &mut self,
+        mech: &crate::mechanism::Mechanism,
+        load: &ToolLoad,
+    ) -> Result<ToolStiffness, AnalysisError> {
+        super::stiffness::tool_response(
+            &self.model.plan,
+            &self.ws,
+            &mut self.solver,
+            &mech.frame,
+            &mech.config,
+            load,
+            &mut self.rhs,
+        )
     }
 
     /// Lowest `nev` frequencies [Hz] at one pose.

@@ -9,6 +9,7 @@ pub mod joints;
 pub mod plan;
 pub mod rigid;
 pub mod section;
+pub mod statics;
 pub mod timoshenko;
 
 pub use assembly::{assemble, Assembled, Triplets};
@@ -28,4 +29,6 @@ pub enum FeError {
     BadShearCoefficient(usize),
     #[error("invalid joint: {0}")]
     BadJoint(String),
+    #[error("the reduced stiffness K is not positive definite: the frame can move freely under a static load")]
+    Singular,
 }

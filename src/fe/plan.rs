@@ -623,6 +623,77 @@ impl AssemblyPlan {
         Ok(())
     }
 
+    /// Row `row` (`entity * 6 + dof`, [`Frame::entity_index`]) of `T` at the frame last
+    /// assembled with `ws`, as `(reduced coordinate, coefficient)`: how that full DOF moves
+    /// with the reduced coordinates (for loads on an entity and the response at a point).
+    pub fn t_row<'a>(
+        &'a self,
+        ws: &'a PlanWorkspace,
+        row: usize,
+    ) -> impl Iterator<Item = (usize, f64)> + 'a {
+        let (a, b) = (self.st.t_ptr[row], self.st.t_ptr[row + 1]);
+        self.st.t_col[a..b]
+            .iter()
+            .copied()
+            .zip(ws.t[a..b].iter().copied())
+    }
+
+    /// The reduced load `T' M_full a` of a uniform acceleration field `accel` [m/s^2] (every
+    /// node and body translating by it, no rotation) at the frame last assembled with `ws`,
+    /// into `out` (`n` entries): a body's weight when `accel = g`. With consistent element
+    /// masses this is the exact consistent load of a distributed load `rho A accel` on every
+    /// beam (the shape functions reproduce a rigid translation), the paper's g term of Eq. 5.
+    /// Allocates nothing.
+    pub fn consistent_load(
+        &self,
+        frame: &Frame,
+        ws: &PlanWorkspace,
+        accel: [f64; 3],
+        out: &mut [f64],
+    ) -> Result<(), FeError> {
+        if !self.fits(frame) || out.len() != self.st.n || ws.t.len() != self.st.t_col.len() {
+            return Err(FeError::BadJoint(
+                "frame or load vector do not match the assembly plan".into(),
+            ));
+        }
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let mut add = |entity: usize, f: &[f64]| {
+            for (d, &fd) in f.iter().enumerate() {
+                if fd != 0.0 {
+                    for (c, t) in self.t_row(ws, entity * 6 + d) {
+                        out[c] += t * fd;
+                    }
+                }
+            }
+        };
+        let mut a12 = [0.0; 12];
+        a12[..3].copy_from_slice(&accel);
+        a12[6..9].copy_from_slice(&accel);
+        for (i, bm) in frame.beams.iter().enumerate() {
+            let (p1, p2) = (frame.nodes[bm.n1], frame.nodes[bm.n2]);
+            let (re, l) = local_frame(&p1, &p2, &bm.width_dir).ok_or(FeError::DegenerateBeam(i))?;
+            bm.check(i)?;
+            let me = match &self.locals[i] {
+                Some((l0, key, _, ml)) if (l - l0).abs() <= 1e-12 * l0 && *key == local_key(bm) => {
+                    to_global(ml, &re)
+                }
+                _ => to_global(&bm.local_matrices(l).1, &re),
+            };
+            let mut f = [0.0; 12];
+            for (r, fr) in f.iter_mut().enumerate() {
+                *fr = (0..12).map(|c| me[(r, c)] * a12[c]).sum();
+            }
+            add(bm.n1, &f[..6]);
+            add(bm.n2, &f[6..]);
+        }
+        for (j, body) in frame.bodies.iter().enumerate() {
+            // the reference point is the centre of mass: no moment
+            let f = accel.map(|a| body.mass * a);
+            add(frame.entity_index(super::frame::Entity::Body(j)), &f);
+        }
+        Ok(())
+    }
+
     /// The values of `T` at `frame` into `ws.t` (rows by `t_ptr`, columns `t_col`), from
     /// the joints' coefficient blocks, rows in elimination order (masters first).
     fn fill_t(&self, frame: &Frame, ws: &mut PlanWorkspace) -> Result<(), FeError> {

@@ -11,6 +11,10 @@ pub use design::{Design, DesignError, Plate, GROUPS, VARIABLES};
 use crate::fe::{BeamTheory, Frame, Joint, RigidBody};
 use crate::kinematics::{rx, ry, Configuration, Pose};
 
+/// The body of the frame that carries the tool: sub-plate I (the first body [`build`] adds),
+/// whose axis w is the tool axis.
+pub const TOOL_BODY: usize = 0;
+
 /// Which FE model of the mechanism is built: elements per segment and the beam theory of
 /// every element. A bare mesh count converts to the paper's model at that mesh, with
 /// Euler-Bernoulli beams (`ModelSpec::from(1)` is the 121-coordinate model of docs/model.md).

@@ -339,6 +339,35 @@ def frequencies_penalty(K, M, C, count, k_pen, length=0.1):
     return np.sqrt(1.0 / mu[::-1]) / (2 * np.pi)
 
 
+def statics(K, M, C, index, offset, g=9.80665):
+    """Static response at the home pose (tool axis w = z): the 3 x 3 translational compliance
+    [m/N] of the tool point T = P + offset w, and T's displacement [m] under self-weight.
+
+    A force F at T acts on sub-plate I as F at P plus the moment r x F (r = offset w); T moves
+    by u_P + theta x r. Self-weight is the consistent load M a of a uniform acceleration
+    a = -g e_z of every entity (exact for consistent element masses). Solved on the null
+    space of the joint constraints, as the modes are."""
+    Z = sla.null_space(C)
+    Kr = Z.T @ K @ Z
+    Kr = 0.5 * (Kr + Kr.T)
+    i = index["plate1"]
+    r = np.array([0.0, 0.0, offset])
+    skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+    # J maps the full DOF to T's displacement: u_T = u_P - skew(r) theta
+    J = np.zeros((3, K.shape[0]))
+    J[:, i:i + 3] = np.eye(3)
+    J[:, i + 3:i + 6] = -skew
+    Jr = J @ Z
+    fac = sla.cho_factor(Kr)
+    Y = sla.cho_solve(fac, Jr.T)
+    Ct = Jr @ Y
+    a = np.zeros(K.shape[0])
+    a[2::6] = -g
+    q = sla.cho_solve(fac, Z.T @ (M @ a))
+    sag = Jr @ q
+    return 0.5 * (Ct + Ct.T), sag
+
+
 def describe(vec, index):
     """The platform coordinate that moves most in a mode: translations of P (scaled by
     0.1 m), rotations of sub-plate I about x, y, z, and sub-plate II's rotation about z."""
@@ -416,6 +445,11 @@ def main(argv):
     ap.add_argument("--joints", choices=["nullspace", "penalty"], default="nullspace")
     ap.add_argument("--penalty", type=float, nargs="+", default=[1e10, 1e12, 1e14, 1e16],
                     help="penalty stiffnesses [N/m] for --joints penalty")
+    ap.add_argument("--stiffness", action="store_true",
+                    help="print the static compliance and stiffness at the tool point and the "
+                         "tool point's sag under self-weight (home pose, tool axis z)")
+    ap.add_argument("--offset", type=float, default=0.0,
+                    help="tool point T = P + offset * w [m] for --stiffness (0: at P)")
     ap.add_argument("--check", action="store_true",
                     help="compare with MODEL.md's Euler-Bernoulli reference (mesh 1, Table 1); "
                          "exit 1 beyond 0.05 %%")
@@ -438,6 +472,17 @@ def main(argv):
     print(f"theory {args.theory}" + (f" (kappa {args.kappa:.6g})" if args.theory == "timoshenko" else "")
           + f", mesh {args.mesh}, joints {args.joints}")
     print("masses [kg]: " + ", ".join(f"{k} {v:.4f}" for k, v in masses.items()))
+    if args.stiffness:
+        Ct, sag = statics(K, M, C, index, args.offset)
+        print(f"tool point T = P + {args.offset:g} w, w = z (home pose)")
+        print("compliance C_T [m/N], global x, y, z:")
+        for row in Ct:
+            print("  " + " ".join(f"{v: .12e}" for v in row))
+        kd = 1.0 / np.diag(Ct) / 1e6
+        lat = 1.0 / np.max(np.linalg.eigvalsh(Ct[:2, :2])) / 1e6
+        print(f"stiffness [N/um]: x {kd[0]:.6f}, y {kd[1]:.6f}, z {kd[2]:.6f}, "
+              f"axial (z) {kd[2]:.6f}, least lateral {lat:.6f}")
+        print("displacement under self-weight (g = 9.80665 along -z) [um]: " + " ".join(f"{1e6 * v:.9f}" for v in sag))
     if args.joints == "nullspace":
         f, ndof, vecs = frequencies_nullspace(K, M, C, args.modes)
         print(f"generalized coordinates: {ndof} (full {K.shape[0]}, constraints {np.linalg.matrix_rank(C)})")

@@ -11,6 +11,8 @@
 //! * `pairs.rs`: the full solve: restarted rounds with locking, Ritz vectors, Rayleigh-Ritz on
 //!   (K, M), the true-residual gate;
 //! * `shifted.rs`: eigenvalues from one LDLt of `K - sigma M`, whose inertia counts them;
+//! * `statics.rs`: static solves `K X = B` on a Cholesky of the same envelope (the tool-point
+//!   compliance);
 //! * `sturm.rs`: the Sturm-sequence (inertia) check that no eigenvalue below the returned ones
 //!   was missed (exactly repeated pairs, mode crossings with warm starts).
 //!
@@ -20,6 +22,7 @@
 mod lanczos;
 mod pairs;
 mod shifted;
+mod statics;
 mod sturm;
 mod symbolic;
 #[cfg(test)]

@@ -49,6 +49,11 @@ pub struct Workspace {
     pub(super) sb: Vec<f64>,
     pub(super) sv: Vec<f64>,
     pub(super) sw: Vec<f64>,
+    /// Static solves ([`super::FastSolver::solve_static_prepared`]): the Cholesky factor of
+    /// K, its pivot inverses, a permuted right-hand side (allocated on first use).
+    pub(super) sfac: Vec<f64>,
+    pub(super) sdinv: Vec<f64>,
+    pub(super) sx: Vec<f64>,
     pub(super) hint: usize,
     pub(super) rng: u64,
     /// Operator of the Lanczos run: 0 for `K^-1 M` (Cholesky in `lenv`), `sigma > 0` for
