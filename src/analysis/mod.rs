@@ -13,7 +13,7 @@ pub use dense::{
     pose_frequencies_dense, pose_modes, to_faer, workspace_frequencies_dense, PoseModes,
 };
 pub use schedule::{
-    model_frequencies, model_frequencies_on, workspace_frequencies, workspace_frequencies_on,
+    model_frequencies, model_frequencies_on, model_stiffness_on, workspace_frequencies, workspace_frequencies_on,
     WARM_CHAIN,
 };
 pub use session::{FastModel, PoseSession, SHIFT_HINTS};

@@ -4,6 +4,7 @@
 //! order alone, so the bits do not depend on the executor or the thread count.
 
 use super::session::{FastModel, PoseSession};
+use super::stiffness::{ToolLoad, ToolStiffness};
 use super::{init_threads, AnalysisError};
 use crate::exec::Executor;
 use crate::kinematics::Pose;
@@ -100,6 +101,24 @@ fn chains_on<'m>(
     });
     let chains: Vec<Vec<Vec<f64>>> = chains.into_iter().collect::<Result<_, _>>()?;
     Ok(chains.into_iter().flatten().collect())
+}
+
+/// The static response at the tool at every pose, in pose order, run by `exec` (each pose on
+/// its own: a static solve has no warm start, so the bits do not depend on the threads).
+pub fn model_stiffness_on(
+    exec: &Executor,
+    model: &FastModel,
+    poses: &[Pose],
+    load: &ToolLoad,
+) -> Result<Vec<ToolStiffness>, AnalysisError> {
+    let work: Vec<&[Pose]> = poses.chunks(1).collect();
+    let mut run = exec.design(work.len());
+    run.ready();
+    let out = run.map(&costly_first(&work), |s: &mut Option<PoseSession>, i| {
+        let s = s.get_or_insert_with(|| model.session());
+        s.stiffness(work[i][0], load)
+    });
+    out.into_iter().collect()
 }
 
 /// A model built for the design or one the caller prepared.

@@ -3,10 +3,10 @@
 use serde_json::json;
 
 use super::CliError;
-use crate::analysis::pose_modes;
+use crate::analysis::{pose_modes, tool_stiffness_dense};
 use crate::kinematics::Pose;
 use crate::mechanism::VARIABLES;
-use crate::report::tables::modal_table_md;
+use crate::report::tables::{modal_table_md, stiffness_md};
 use crate::run::describe::describe_pose;
 use crate::run::design::masses;
 use crate::study::Study;
@@ -74,6 +74,9 @@ pub fn modes(
     let r = pose_modes(&design, pose, model, study.file.model.modes)
         .map_err(|e| CliError::Runtime(format!("modal analysis failed: {e}")))?;
     let f = r.frequencies_hz();
+    let load = study.tool_load();
+    let stiffness = tool_stiffness_dense(&design, pose, model, &load)
+        .map_err(|e| CliError::Runtime(format!("static analysis at the tool failed: {e}")))?;
     let info = describe_pose(&r);
     let masses = masses(&design);
     if json {
@@ -84,6 +87,7 @@ pub fn modes(
             "frequencies_hz": f,
             "mass_kg": masses,
             "modes": info,
+            "stiffness": stiffness,
         });
         println!("{out}");
     } else {
@@ -97,6 +101,8 @@ pub fn modes(
             masses.total, masses.beams, masses.plates
         );
         print!("{}", modal_table_md(&info));
+        println!();
+        print!("{}", stiffness_md(&stiffness, load.offset_m));
     }
     Ok(())
 }

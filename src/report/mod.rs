@@ -7,6 +7,7 @@ pub mod explain;
 pub mod fidelity;
 pub mod plots;
 pub mod render;
+pub mod stiffness;
 pub mod tables;
 
 use crate::results::Provenance;

@@ -19,7 +19,7 @@ pub enum RenderError {
 }
 
 impl RenderError {
-    fn plot(what: &str, e: plots::PlotError) -> Self {
+    pub(crate) fn plot(what: &str, e: plots::PlotError) -> Self {
         RenderError::Plot {
             what: what.to_string(),
             message: e.to_string(),
@@ -35,7 +35,7 @@ pub fn push_figure(out: &mut Vec<Output>, name: &str, fig: Figure) {
 
 /// A map's plot coordinates of a pose: `(w_x, w_y)` on a cone's map, `(theta1, theta2)` in
 /// degrees on a box's.
-fn map_xy(map: &MapData, wx: f64, wy: f64, theta1_deg: f64, theta2_deg: f64) -> (f64, f64) {
+pub(crate) fn map_xy(map: &MapData, wx: f64, wy: f64, theta1_deg: f64, theta2_deg: f64) -> (f64, f64) {
     if map.x_label.starts_with("w_x") {
         (wx, wy)
     } else {
@@ -91,6 +91,18 @@ pub fn clearance_section(
         }
     }
     Ok(md)
+}
+
+/// The stiffness section of the designs that have a stiffness report.
+fn stiffness_of(
+    out: &mut Vec<Output>,
+    designs: &[(&str, &str, &crate::results::DesignReport)],
+) -> Result<String, RenderError> {
+    let with: Vec<super::stiffness::StiffnessDesign> = designs
+        .iter()
+        .filter_map(|(t, f, d)| d.stiffness.as_ref().map(|s| (*t, *f, s, &d.map)))
+        .collect();
+    super::stiffness::stiffness_section(out, &with)
 }
 
 /// One design's clearance: the summary, the closest rule pairs, the artifacts, the map.
@@ -414,6 +426,12 @@ pub fn paper(r: &PaperResults) -> Result<Vec<Output>, RenderError> {
             &r.map,
         )?);
     }
+    if let Some(s) = &r.stiffness {
+        md.push_str(&super::stiffness::stiffness_section(
+            &mut out,
+            &[(&capitalise(r.provenance.design_name()), "table1", s, &r.map)],
+        )?);
+    }
     md.push_str("\n## Mesh convergence at the home pose\n\n");
     md.push_str(&mesh_md(&r.mesh_convergence));
     let marks = off_grid_markers(&r.map, r.certified.as_ref(), &[]);
@@ -647,6 +665,13 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         ("Study design", &r.baseline),
     ]));
     md.push_str(&clearance_section(
+        &mut out,
+        &[
+            ("Optimum", "optimum", &r.optimum),
+            ("Study design", "baseline", &r.baseline),
+        ],
+    )?);
+    md.push_str(&stiffness_of(
         &mut out,
         &[
             ("Optimum", "optimum", &r.optimum),
@@ -1028,6 +1053,13 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         (&capitalise(r.provenance.design_name()), b),
     ]));
     md.push_str(&clearance_section(
+        &mut out,
+        &[
+            ("Chosen optimum", "chosen", c),
+            (&capitalise(r.provenance.design_name()), "baseline", b),
+        ],
+    )?);
+    md.push_str(&stiffness_of(
         &mut out,
         &[
             ("Chosen optimum", "chosen", c),

@@ -38,6 +38,64 @@ pub fn modal_table_md(modes: &[ModeInfo]) -> String {
     )
 }
 
+/// The static stiffness at the tool at one pose, in words and a table (docs/model.md Sect. 9).
+pub fn stiffness_md(s: &crate::analysis::ToolStiffness, offset_m: f64) -> String {
+    let k = &s.k_n_per_um;
+    let t = s.tool_point_m.map(|v| v * 1e3);
+    let mut out = format!(
+        "Static stiffness at the tool point T = P {} {:.1} mm along the tool axis w = ({:.3}, {:.3}, {:.3}), at ({:.1}, {:.1}, {:.1}) mm, drives locked:\n\n",
+        if offset_m < 0.0 { "-" } else { "+" },
+        offset_m.abs() * 1e3,
+        s.tool_axis[0],
+        s.tool_axis[1],
+        s.tool_axis[2],
+        t[0],
+        t[1],
+        t[2],
+    );
+    let rows = vec![vec![
+        format!("{:.3}", k.x),
+        format!("{:.3}", k.y),
+        format!("{:.3}", k.z),
+        format!("{:.3}", k.axial),
+        format!("{:.3}", k.lateral_min),
+    ]];
+    out.push_str(&md_table(
+        &[
+            "k_x [N/um]",
+            "k_y [N/um]",
+            "k_z [N/um]",
+            "along w [N/um]",
+            "least lateral [N/um]",
+        ],
+        &rows,
+    ));
+    let c = s.compliance_m_per_n;
+    let big = c.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    // entries at rounding level of the largest print as 0 (no "-0.000000")
+    let entry = |v: f64| {
+        if v.abs() <= 1e-9 * big {
+            "0".to_string()
+        } else {
+            format!("{:.6}", v * 1e6)
+        }
+    };
+    out.push_str(&format!(
+        "\nCompliance C_T [um/N] (rows x, y, z): [{}]\n",
+        c.iter()
+            .map(|r| r.iter().map(|&v| entry(v)).collect::<Vec<_>>().join(", "))
+            .collect::<Vec<_>>()
+            .join("; ")
+    ));
+    if let (Some(sag), Some(u)) = (s.gravity_sag_um, s.gravity_displacement_um) {
+        out.push_str(&format!(
+            "\nUnder self-weight (g along -z) T sags {sag:.3} um (displacement {:.3}, {:.3}, {:.3} um).\n",
+            u[0], u[1], u[2]
+        ));
+    }
+    out
+}
+
 /// The paper's Table 2 (KED and ANSYS) beside kedopt's first four frequencies.
 pub fn table2_md(modes: &[ModeInfo]) -> String {
     let rows: Vec<Vec<String>> = (0..4)

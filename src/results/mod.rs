@@ -9,6 +9,7 @@ pub mod optimise;
 pub mod paper;
 pub mod pareto;
 pub mod solvers;
+pub mod stiffness;
 
 pub use constraints::{CheckTolerances, ConstraintRow, Tolerance};
 pub use fidelity::{
@@ -18,6 +19,7 @@ pub use fidelity::{
 pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};
+pub use stiffness::{CertifiedStiffness, StiffnessReport, StiffnessValues, ToolStiffness};
 pub use solvers::{BestDesign, PeerRun, Peers, SolverRun, SolverSummary, SolversResults};
 
 use std::collections::BTreeMap;
@@ -162,6 +164,9 @@ pub struct DesignReport {
     /// The members' clearance over the continuous workspace.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clearance: Option<ClearanceReport>,
+    /// The static stiffness at the tool over the workspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<StiffnessReport>,
 }
 
 /// Serde for an `f64` that may be NaN or infinite (no feasible design, an empty median):

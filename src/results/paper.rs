@@ -36,6 +36,9 @@ pub struct PaperResults {
     /// The members' clearance over the continuous workspace.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clearance: Option<super::ClearanceReport>,
+    /// The static stiffness at the tool over the workspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<super::StiffnessReport>,
     /// Home-pose frequencies by Euler-Bernoulli and Timoshenko beams, side by side.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beam_comparison: Option<BeamComparison>,

@@ -48,26 +48,22 @@ pub(crate) fn pose_at(p: Pose) -> PoseAt {
     }
 }
 
-/// The search's solves of f1, with the least found so far. Each compass poll's points are
-/// solved together, in parallel by the executor, each pose on its own (no warm start), so the
-/// result does not depend on the thread count.
+/// The search's solves of the value (f1, or a stiffness at the tool), with the least found so
+/// far. Each compass poll's points are solved together, in parallel by the executor, each
+/// pose on its own (no warm start), so the result does not depend on the thread count.
 struct Search<'m> {
     space: Space,
-    model: &'m FastModel,
-    exec: &'m Executor,
+    eval: &'m mut dyn FnMut(&[Pose]) -> Result<Vec<f64>, AnalysisError>,
     evaluations: usize,
     best: (f64, [f64; 2]),
 }
 
 impl Search<'_> {
-    /// f1 at every point of `us` (projected onto the workspace), in order.
+    /// The value at every point of `us` (projected onto the workspace), in order.
     fn f1s(&mut self, us: &[[f64; 2]]) -> Result<Vec<f64>, AnalysisError> {
         let us: Vec<[f64; 2]> = us.iter().map(|&u| self.space.project(u)).collect();
         let poses: Vec<Pose> = us.iter().map(|&u| self.space.pose(u)).collect();
-        let f: Vec<f64> = model_frequencies_on(self.exec, self.model, &poses, 1, 1)?
-            .iter()
-            .map(|v| v[0])
-            .collect();
+        let f = (self.eval)(&poses)?;
         self.evaluations += f.len();
         for (&fv, &u) in f.iter().zip(&us) {
             if fv < self.best.0 {
@@ -155,33 +151,78 @@ pub fn certify_worst(
     exec: &Executor,
 ) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
     init_threads();
-    assert_eq!(samples.len(), grid_f1.len(), "one f1 per grid sample");
+    // one model of the design for the sweep and the searches
+    design.check_geometry()?;
+    let fast = FastModel::for_modes(design, model, 1)?;
+    let mut eval = |poses: &[Pose]| -> Result<Vec<f64>, AnalysisError> {
+        Ok(model_frequencies_on(exec, &fast, poses, 1, WARM_CHAIN)?
+            .iter()
+            .map(|f| f[0])
+            .collect())
+    };
+    let w = search_least(ws, samples, grid_f1, extra, &mut eval)?;
+    Ok((
+        CertifiedMinimum {
+            grid_hz: w.grid,
+            grid_pose: pose_at(w.grid_pose),
+            certified_hz: w.least,
+            pose: pose_at(w.pose),
+            on_boundary: w.on_boundary,
+            gap_hz: w.grid - w.least,
+            gap_percent: 100.0 * (w.grid - w.least) / w.grid,
+            boundary_samples: BOUNDARY_SAMPLES,
+            starts: w.starts,
+            evaluations: w.evaluations,
+            model: model_label(model),
+        },
+        w.pose,
+    ))
+}
+
+/// What [`search_least`] found.
+pub struct Least {
+    /// Least value over the grid, and where.
+    pub grid: f64,
+    pub grid_pose: Pose,
+    /// Least value found over the continuous workspace, and where.
+    pub least: f64,
+    pub pose: Pose,
+    pub on_boundary: bool,
+    pub starts: usize,
+    /// Poses solved.
+    pub evaluations: usize,
+}
+
+/// The search of the module documentation for any per-pose value that is a minimum of smooth
+/// functions (f1; the least lateral stiffness at the tool, 1 / the largest eigenvalue of a
+/// compliance): `grid` holds the value at every sample, `eval` solves a batch of poses.
+pub fn search_least(
+    ws: &Workspace,
+    samples: &[Sample],
+    grid: &[f64],
+    extra: &[Pose],
+    eval: &mut dyn FnMut(&[Pose]) -> Result<Vec<f64>, AnalysisError>,
+) -> Result<Least, AnalysisError> {
+    assert_eq!(samples.len(), grid.len(), "one value per grid sample");
     let space = Space::of(ws);
     let mut order: Vec<usize> = (0..samples.len()).collect();
-    order.sort_by(|&a, &b| grid_f1[a].total_cmp(&grid_f1[b]));
+    order.sort_by(|&a, &b| grid[a].total_cmp(&grid[b]));
     let g0 = *order.first().expect("a workspace has poses");
-    let grid_hz = grid_f1[g0];
+    let grid_least = grid[g0];
 
     // 1. The boundary, densely, in one parallel sweep.
     let ts: Vec<f64> = (0..BOUNDARY_SAMPLES)
         .map(|k| k as f64 / BOUNDARY_SAMPLES as f64)
         .collect();
     let rim: Vec<Pose> = ts.iter().map(|&t| space.pose(space.boundary(t))).collect();
-    // one model of the design for the sweep and the searches
-    design.check_geometry()?;
-    let fast = FastModel::for_modes(design, model, 1)?;
-    let rim_f1: Vec<f64> = model_frequencies_on(exec, &fast, &rim, 1, WARM_CHAIN)?
-        .iter()
-        .map(|f| f[0])
-        .collect();
+    let rim_f1 = eval(&rim)?;
 
     // 2. Local searches.
     let mut search = Search {
         space,
-        model: &fast,
-        exec,
+        eval,
         evaluations: BOUNDARY_SAMPLES,
-        best: (grid_hz, space.coords(&samples[g0])),
+        best: (grid_least, space.coords(&samples[g0])),
     };
     for (k, &f) in rim_f1.iter().enumerate() {
         if f < search.best.0 {
@@ -190,7 +231,7 @@ pub fn certify_worst(
     }
     let starts = order.len().min(GRID_STARTS);
     for &g in &order[..starts] {
-        search.interior(space.coords(&samples[g]), grid_f1[g])?;
+        search.interior(space.coords(&samples[g]), grid[g])?;
     }
     for p in extra {
         let u = space.coords_of(p);
@@ -202,26 +243,16 @@ pub fn certify_worst(
     for &k in &rim_order[..BOUNDARY_STARTS.min(rim_order.len())] {
         search.along_boundary(ts[k], rim_f1[k])?;
     }
-
-    let (certified_hz, u) = search.best;
-    let gap_hz = grid_hz - certified_hz;
-    let worst = space.pose(u);
-    Ok((
-        CertifiedMinimum {
-            grid_hz,
-            grid_pose: pose_at(samples[g0].pose),
-            certified_hz,
-            pose: pose_at(worst),
-            on_boundary: space.on_boundary(u),
-            gap_hz,
-            gap_percent: 100.0 * gap_hz / grid_hz,
-            boundary_samples: BOUNDARY_SAMPLES,
-            starts: starts + extra.len() + BOUNDARY_STARTS.min(rim_f1.len()),
-            evaluations: search.evaluations,
-            model: model_label(model),
-        },
-        worst,
-    ))
+    let (least, u) = search.best;
+    Ok(Least {
+        grid: grid_least,
+        grid_pose: samples[g0].pose,
+        least,
+        pose: space.pose(u),
+        on_boundary: space.on_boundary(u),
+        starts: starts + extra.len() + BOUNDARY_STARTS.min(rim_f1.len()),
+        evaluations: search.evaluations,
+    })
 }
 
 /// The FE model as reports name it.

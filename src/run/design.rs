@@ -65,6 +65,62 @@ pub fn certified(
     .map(|(c, _)| c)
 }
 
+/// The static stiffness at the tool of `design` (docs/model.md Sect. 9): at home, at every
+/// map pose, and the least lateral and axial stiffness over the continuous workspace by the
+/// search that certifies f1.
+pub fn stiffness_report(
+    design: &Design,
+    study: &Study,
+    map: &MapData,
+    exec: &Executor,
+) -> Result<crate::results::StiffnessReport, AnalysisError> {
+    use crate::analysis::{model_stiffness_on, FastModel, StiffnessValues};
+    use crate::results::CertifiedStiffness;
+    use super::certify::{pose_at, search_least};
+    design.check_geometry()?;
+    let load = study.tool_load();
+    let fast = FastModel::for_modes(design, study.model(), 1)?;
+    let home = fast.session().stiffness(Pose::HOME, &load)?;
+    let poses: Vec<Pose> = map
+        .points
+        .iter()
+        .map(|p| Pose::new(p.theta1_deg.to_radians(), p.theta2_deg.to_radians()))
+        .collect();
+    let grid: Vec<StiffnessValues> = model_stiffness_on(exec, &fast, &poses, &load)?
+        .into_iter()
+        .map(|s| s.k_n_per_um)
+        .collect();
+    let certify = |pick: fn(&StiffnessValues) -> f64| -> Result<CertifiedStiffness, AnalysisError> {
+        let values: Vec<f64> = grid.iter().map(pick).collect();
+        let mut eval = |ps: &[Pose]| -> Result<Vec<f64>, AnalysisError> {
+            Ok(model_stiffness_on(exec, &fast, ps, &load)?
+                .iter()
+                .map(|s| pick(&s.k_n_per_um))
+                .collect())
+        };
+        let w = search_least(&study.workspace, &study.samples, &values, &[], &mut eval)?;
+        Ok(CertifiedStiffness {
+            grid_n_per_um: w.grid,
+            grid_pose: pose_at(w.grid_pose),
+            certified_n_per_um: w.least,
+            pose: pose_at(w.pose),
+            on_boundary: w.on_boundary,
+            gap_percent: 100.0 * (w.grid - w.least) / w.grid,
+            evaluations: w.evaluations,
+        })
+    };
+    let lateral_min = certify(|k| k.lateral_min)?;
+    let axial_min = certify(|k| k.axial)?;
+    Ok(crate::results::StiffnessReport {
+        tool_offset_m: load.offset_m,
+        model: super::certify::model_label(study.model()),
+        home,
+        map: grid,
+        lateral_min,
+        axial_min,
+    })
+}
+
 /// The clearance of `design`'s members over the study's continuous workspace, with the
 /// least clearance at every map pose (docs/model.md Sect. 7).
 pub fn clearance_report(design: &Design, study: &Study, map: &MapData) -> Option<ClearanceReport> {
@@ -233,6 +289,7 @@ pub fn design_report(
     let extra = &problem.poses[study.samples.len().min(problem.poses.len())..];
     let certified = certified(d, study, &s.map, extra, &problem.executor)?;
     let clearance = clearance_report(d, study, &s.map);
+    let stiffness = stiffness_report(d, study, &s.map, &problem.executor)?;
     Ok(DesignReport {
         design: design_map(d),
         objective_hz,
@@ -244,5 +301,6 @@ pub fn design_report(
         slenderness: slenderness(d),
         certified: Some(certified),
         clearance,
+        stiffness: Some(stiffness),
     })
 }

@@ -35,6 +35,8 @@ pub fn run(study: &Study, exec: &Executor) -> Result<PaperResults, RunError> {
     let beam_comparison = beam_comparison(&design, study, nev).map_err(RunError::analysis(what))?;
     let slenderness = slenderness(&design);
     let clearance = super::design::clearance_report(&design, study, &s.map);
+    let stiffness = super::design::stiffness_report(&design, study, &s.map, exec)
+        .map_err(RunError::analysis(what))?;
     Ok(PaperResults {
         kind: "paper".into(),
         provenance: provenance(study),
@@ -48,6 +50,7 @@ pub fn run(study: &Study, exec: &Executor) -> Result<PaperResults, RunError> {
         slenderness,
         certified: Some(certified),
         clearance,
+        stiffness: Some(stiffness),
         beam_comparison: Some(beam_comparison),
     })
 }

@@ -232,6 +232,33 @@ impl Default for PaperSettings {
     }
 }
 
+/// The static stiffness at the tool (`[stiffness]`, docs/model.md Sect. 9): where the tool
+/// point is and whether the self-weight sag is computed. Every study reports the stiffness;
+/// these say at which point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StiffnessSettings {
+    /// `d` of the tool point `T = P + d w` [m], along the tool axis w of sub-plate I
+    /// (default 0: T is the platform centre P; negative: below P, towards the base).
+    pub tool_offset_m: f64,
+    /// Also the tool point's displacement under the mechanism's self-weight (g along -z)
+    /// (default false).
+    pub gravity: bool,
+}
+
+impl Default for StiffnessSettings {
+    fn default() -> Self {
+        StiffnessSettings {
+            tool_offset_m: 0.0,
+            gravity: false,
+        }
+    }
+}
+
+/// The largest tool offset accepted [m]: a spindle's tool point within a metre of the
+/// platform centre (larger is a unit slip, millimetres for metres).
+pub const TOOL_OFFSET_MAX_M: f64 = 1.0;
+
 /// Bounds (and optional start) of one free variable.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -402,6 +429,8 @@ pub struct StudyFile {
     pub workspace: WorkspaceSpec,
     #[serde(default)]
     pub paper: PaperSettings,
+    #[serde(default)]
+    pub stiffness: StiffnessSettings,
     pub optimise: Option<OptimiseSpec>,
     pub pareto: Option<ParetoSpec>,
     pub solvers: Option<SolversSpec>,
@@ -564,6 +593,14 @@ impl Study {
 
     /// The FE model the study's designs are analysed with: `[model] mesh` and the beam
     /// theory ([`ModelSettings::theory`]: the study kind decides when `beam` is absent).
+    /// The static load case at the tool ([`StiffnessSettings`]).
+    pub fn tool_load(&self) -> crate::analysis::ToolLoad {
+        crate::analysis::ToolLoad {
+            offset_m: self.file.stiffness.tool_offset_m,
+            gravity: self.file.stiffness.gravity,
+        }
+    }
+
     pub fn model(&self) -> ModelSpec {
         ModelSpec {
             mesh: self.file.model.mesh,
@@ -866,6 +903,16 @@ fn validate(f: &StudyFile, source_has: &dyn Fn(&str) -> bool, err: &mut dyn FnMu
             format!(
                 "study name `{}` must be a plain folder name (no slashes, not empty)",
                 f.study.name
+            ),
+        );
+    }
+    let off = f.stiffness.tool_offset_m;
+    if !(off.is_finite() && off.abs() <= TOOL_OFFSET_MAX_M) {
+        err(
+            "stiffness.tool_offset_m",
+            format!(
+                "`tool_offset_m` = {off} m puts the tool point more than {TOOL_OFFSET_MAX_M} m from the platform centre P; it is in metres along the tool axis (in millimetres it would be {})",
+                off / 1000.0
             ),
         );
     }
