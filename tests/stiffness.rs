@@ -293,3 +293,83 @@ fn static_solve_is_linear_in_the_force() {
     let u2 = st.point_displacement(body, &r, &(b * 2.0));
     assert!((u2 - u * 2.0).norm() < 1e-12 * u.norm());
 }
+
+/// The certified least stiffness over the continuous workspace (issue 21): the Table 1
+/// design and a modified one, both beam theories, a tool offset. Independent reference: brute
+/// force over a 65 x 65 polar grid of the same cone (65 radii to the rim, 65 azimuths) on the
+/// fast path, itself checked against the dense path above. The certified least lateral and
+/// axial stiffness must be at or below the study grid's and within 0.05 % of the polar grid's
+/// least (or below it).
+#[test]
+fn certified_least_stiffness_matches_a_65_by_65_polar_grid() {
+    use kedopt::analysis::model_stiffness_on;
+    use kedopt::exec::Executor;
+    use kedopt::kinematics::Workspace;
+    use kedopt::run::design::{modal_summary, stiffness_report};
+    use kedopt::study::Study;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/paper.toml");
+    let mut study = Study::load(&path).unwrap();
+    let Workspace::Cone { tilt_max, .. } = study.workspace else {
+        panic!("the paper study samples the cone")
+    };
+    let exec = Executor::plain();
+    let (s, n) = (tilt_max.sin(), 65);
+    let mut polar = vec![Pose::HOME];
+    for i in 1..n {
+        let r = s * i as f64 / (n - 1) as f64;
+        for j in 0..n {
+            let phi = std::f64::consts::TAU * j as f64 / n as f64;
+            polar.push(Pose::from_axis(r * phi.cos(), r * phi.sin()).unwrap());
+        }
+    }
+    for (case, beam) in [(0, "euler-bernoulli"), (1, "timoshenko")] {
+        study.file.model.beam = Some(if beam == "timoshenko" {
+            kedopt::study::BeamKind::Timoshenko
+        } else {
+            kedopt::study::BeamKind::EulerBernoulli
+        });
+        study.file.stiffness.tool_offset_m = [0.0, 0.06][case];
+        if case == 1 {
+            study.file.design.set("link.h", 0.034).unwrap();
+            study.file.design.set("r2", 0.07).unwrap();
+        }
+        let d = study.file.design.clone();
+        let map = modal_summary(&d, &study, 1, &exec).unwrap().map;
+        let r = stiffness_report(&d, &study, &map, &exec).unwrap();
+        let model = FastModel::new(&d, study.model()).unwrap();
+        let brute = model_stiffness_on(&exec, &model, &polar, &study.tool_load()).unwrap();
+        for (name, c, pick) in [
+            (
+                "lateral",
+                &r.lateral_min,
+                (|s: &ToolStiffness| s.k_n_per_um.lateral_min) as fn(&ToolStiffness) -> f64,
+            ),
+            ("axial", &r.axial_min, |s: &ToolStiffness| {
+                s.k_n_per_um.axial
+            }),
+        ] {
+            let least = brute.iter().map(pick).fold(f64::INFINITY, f64::min);
+            assert!(c.certified_n_per_um <= c.grid_n_per_um);
+            assert!(
+                c.certified_n_per_um <= least * (1.0 + 5e-4),
+                "{beam} {name}: certified {} vs polar grid {least}",
+                c.certified_n_per_um
+            );
+            eprintln!(
+                "{beam} offset {}: {name} grid {:.5}, certified {:.5}, polar 65x65 {least:.5} N/um",
+                study.file.stiffness.tool_offset_m, c.grid_n_per_um, c.certified_n_per_um
+            );
+            // the pose reported is where the stiffness takes that value
+            let p = Pose::new(
+                c.pose.theta1_deg.to_radians(),
+                c.pose.theta2_deg.to_radians(),
+            );
+            let at = pick(&model.session().stiffness(p, &study.tool_load()).unwrap());
+            assert!(
+                rel(at, c.certified_n_per_um) < 1e-9,
+                "{at} vs {}",
+                c.certified_n_per_um
+            );
+        }
+    }
+}

@@ -13,8 +13,8 @@ pub use dense::{
     pose_frequencies_dense, pose_modes, to_faer, workspace_frequencies_dense, PoseModes,
 };
 pub use schedule::{
-    model_frequencies, model_frequencies_on, model_stiffness_on, workspace_frequencies, workspace_frequencies_on,
-    WARM_CHAIN,
+    model_frequencies, model_frequencies_on, model_stiffness_on, workspace_frequencies,
+    workspace_frequencies_on, WARM_CHAIN,
 };
 pub use session::{FastModel, PoseSession, SHIFT_HINTS};
 pub use stiffness::{tool_stiffness_dense, StiffnessValues, ToolLoad, ToolStiffness};

@@ -69,6 +69,37 @@ fn fast_sweeps_us(
     Ok((median(&mut t), quiet))
 }
 
+/// Median microseconds per pose of the frequency solve alone, of the same solve with the
+/// static response at the tool, and of the static response alone (frame, assembly, one
+/// Cholesky of K), one thread, `nev` modes: the three are timed interleaved pose by pose, so
+/// the machine's slow phases hit them alike (issue 21: at most +25 % with the stiffness).
+fn stiffness_us_per_pose(
+    model: &FastModel,
+    poses: &[Pose],
+    nev: usize,
+    reps: usize,
+    load: &crate::analysis::ToolLoad,
+) -> Result<[f64; 3], CliError> {
+    let mut s = model.session();
+    let mut t: [Vec<f64>; 3] = Default::default();
+    for _ in 0..reps {
+        for &p in poses {
+            s.reset();
+            let t0 = Instant::now();
+            std::hint::black_box(s.frequencies(p, nev, false).map_err(rt)?);
+            let t1 = Instant::now();
+            std::hint::black_box(s.frequencies_and_stiffness(p, nev, load).map_err(rt)?);
+            let t2 = Instant::now();
+            std::hint::black_box(s.stiffness(p, load).map_err(rt)?);
+            let t3 = Instant::now();
+            for (v, d) in t.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+                v.push(d.as_secs_f64() * 1e6);
+            }
+        }
+    }
+    Ok(t.map(|mut v| median(&mut v)))
+}
+
 /// Median microseconds of the phases (frame, assembly, solve) of one pose, as
 /// [`fast_us_per_pose`].
 fn fast_phases_us(
@@ -213,6 +244,19 @@ pub fn bench(
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
     let us_dense = dense_us_per_pose(study, spec, &poses, nev, 3)?;
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
+    let load = study.tool_load();
+    let stiff1 = stiffness_us_per_pose(&model, &poses, 1, REPS_POSE / 2, &load)?;
+    let stiff4 = stiffness_us_per_pose(&model, &poses, nev, REPS_POSE / 2, &load)?;
+    eprintln!(
+        "per pose with the stiffness at the tool: nev 1 {:.1} -> {:.1} us ({:+.1} %), nev {nev} {:.1} -> {:.1} us ({:+.1} %); the stiffness alone {:.1} us",
+        stiff1[0],
+        stiff1[1],
+        100.0 * (stiff1[1] / stiff1[0] - 1.0),
+        stiff4[0],
+        stiff4[1],
+        100.0 * (stiff4[1] / stiff4[0] - 1.0),
+        stiff1[2]
+    );
     eprintln!("per pose: fast {us_fast:.1} us (nev 1: {us_fast1:.1}), dense {us_dense:.1} us");
     let (t1, t2, speedup, stalled) = ms_per_design(study, spec, &poses, nev, REPS_DESIGN, exec)?;
     let (t1n1, t2n1, _, stalled1) = ms_per_design(study, spec, &poses, 1, REPS_DESIGN, exec)?;
@@ -408,6 +452,12 @@ pub fn bench(
         "us_per_pose_nev1": us_fast1,
         "us_per_pose_dense": us_dense,
         "us_per_pose_phases": {"frame": phases[0], "assembly": phases[1], "solve": phases[2]},
+        "stiffness": {
+            "tool_offset_m": load.offset_m,
+            "gravity": load.gravity,
+            "nev1": {"us_per_pose": stiff1[0], "us_per_pose_with_stiffness": stiff1[1], "us_stiffness_only": stiff1[2], "added_percent": 100.0 * (stiff1[1] / stiff1[0] - 1.0)},
+            "nev": {"us_per_pose": stiff4[0], "us_per_pose_with_stiffness": stiff4[1], "us_stiffness_only": stiff4[2], "added_percent": 100.0 * (stiff4[1] / stiff4[0] - 1.0)},
+        },
         "ms_per_design": {"threads_1": t1, "threads_2": t2},
         "ms_per_design_nev1": {"threads_1": t1n1, "threads_2": t2n1},
         "ms_per_design_dense": dense_design,
@@ -533,6 +583,25 @@ fn markdown(
         "| one pose, 1 thread, nev 1 [us] | {:.1} | |\n",
         f(&j["us_per_pose_nev1"])
     );
+    let st = &j["stiffness"];
+    if st.is_object() {
+        for (key, label) in [
+            ("nev1", "nev 1".to_string()),
+            ("nev", format!("nev {}", j["nev"])),
+        ] {
+            s += &format!(
+                "| one pose, 1 thread, {label}, with the stiffness at the tool [us] (timed interleaved with the plain solve: {:.1} us, {:+.1} %) | {:.1} | |\n",
+                f(&st[key]["us_per_pose"]),
+                f(&st[key]["added_percent"]),
+                f(&st[key]["us_per_pose_with_stiffness"]),
+            );
+        }
+        s += &format!(
+            "| the stiffness at the tool alone (frame, assembly, one Cholesky of K, 3 load cases{}) [us] | {:.1} | |\n",
+            if st["gravity"].as_bool() == Some(true) { " and self-weight" } else { "" },
+            f(&st["nev1"]["us_stiffness_only"]),
+        );
+    }
     s += &format!(
         "| one design, 1 thread, nev 4 [ms] | {:.3} | {:.1} |\n",
         f(&j["ms_per_design"]["threads_1"]),

@@ -35,7 +35,13 @@ pub fn push_figure(out: &mut Vec<Output>, name: &str, fig: Figure) {
 
 /// A map's plot coordinates of a pose: `(w_x, w_y)` on a cone's map, `(theta1, theta2)` in
 /// degrees on a box's.
-pub(crate) fn map_xy(map: &MapData, wx: f64, wy: f64, theta1_deg: f64, theta2_deg: f64) -> (f64, f64) {
+pub(crate) fn map_xy(
+    map: &MapData,
+    wx: f64,
+    wy: f64,
+    theta1_deg: f64,
+    theta2_deg: f64,
+) -> (f64, f64) {
     if map.x_label.starts_with("w_x") {
         (wx, wy)
     } else {

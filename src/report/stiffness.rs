@@ -89,7 +89,11 @@ pub fn stiffness_section(
     }
     // one colour scale per quantity over every design, so their maps compare
     let range = |pick: fn(&StiffnessValues) -> f64| {
-        plots::finite_bounds(designs.iter().flat_map(|(_, _, s, _)| s.map.iter().map(pick)))
+        plots::finite_bounds(
+            designs
+                .iter()
+                .flat_map(|(_, _, s, _)| s.map.iter().map(pick)),
+        )
     };
     let lat = range(|k| k.lateral_min);
     let ax = range(|k| k.axial);
@@ -126,12 +130,21 @@ pub fn stiffness_section(
                 markers: vec![Marker::new(
                     x,
                     y,
-                    format!("workspace least: {:.*} N/um", digits, least.certified_n_per_um),
+                    format!(
+                        "workspace least: {:.*} N/um",
+                        digits, least.certified_n_per_um
+                    ),
                 )],
             }
         };
         let panels = [
-            panel(|k| k.lateral_min, "least lateral stiffness", &s.lateral_min, lat, 3),
+            panel(
+                |k| k.lateral_min,
+                "least lateral stiffness",
+                &s.lateral_min,
+                lat,
+                3,
+            ),
             panel(|k| k.axial, "axial stiffness", &s.axial_min, ax, 1),
         ];
         let name = format!("{file}_stiffness_map");

@@ -19,8 +19,8 @@ pub use fidelity::{
 pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};
-pub use stiffness::{CertifiedStiffness, StiffnessReport, StiffnessValues, ToolStiffness};
 pub use solvers::{BestDesign, PeerRun, Peers, SolverRun, SolverSummary, SolversResults};
+pub use stiffness::{CertifiedStiffness, StiffnessReport, StiffnessValues, ToolStiffness};
 
 use std::collections::BTreeMap;
 

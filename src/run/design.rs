@@ -74,9 +74,9 @@ pub fn stiffness_report(
     map: &MapData,
     exec: &Executor,
 ) -> Result<crate::results::StiffnessReport, AnalysisError> {
+    use super::certify::{pose_at, search_least};
     use crate::analysis::{model_stiffness_on, FastModel, StiffnessValues};
     use crate::results::CertifiedStiffness;
-    use super::certify::{pose_at, search_least};
     design.check_geometry()?;
     let load = study.tool_load();
     let fast = FastModel::for_modes(design, study.model(), 1)?;
