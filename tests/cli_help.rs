@@ -171,3 +171,60 @@ fn check_refuses_another_study_and_says_what_it_compares() {
         "{h}"
     );
 }
+
+/// Issue 20 item 10: the rim pose the docs quote (typed to a thousandth of a degree) is on the
+/// workspace, not outside it; a pose clearly outside is named with rounded angles.
+#[test]
+fn modes_at_the_quoted_rim_pose_does_not_warn() {
+    let err = stderr_of_success(kedopt().args([
+        "modes",
+        "studies/paper.toml",
+        "--theta1=-29.737",
+        "--theta2=-4.790",
+    ]));
+    assert!(!err.contains("outside"), "{err}");
+    let err = stderr_of_success(kedopt().args(["modes", "studies/paper.toml", "--theta1=-30.1"]));
+    assert!(err.contains("theta1 = -30.100 deg"), "{err}");
+}
+
+/// Issue 20 item 11: `check --help` names every quantity it gates, `bench --help` its output
+/// file with a short flag and the default it overwrites.
+#[test]
+fn check_and_bench_help_say_what_they_do() {
+    let out = kedopt().args(["check", "--help"]).output().unwrap();
+    let h = String::from_utf8_lossy(&out.stdout);
+    for s in ["certified F", "Pareto fronts", "stiffness"] {
+        assert!(h.contains(s), "check --help lacks {s:?}\n{h}");
+    }
+    let h = help("bench");
+    let line = h.lines().find(|l| l.contains("--out")).unwrap();
+    assert!(line.contains("-o,"), "{line}");
+    assert!(h.contains("reports/performance.md"), "{h}");
+}
+
+/// Issue 21: `kedopt modes --json` gives the stiffness at the tool; Table 1 at home,
+/// Euler-Bernoulli, T = P: the least lateral stiffness 1 / 0.1914333537807 um/N = 5.22375
+/// N/um by `tools/frame_check --stiffness` (an independent code), and the table says it.
+#[test]
+fn modes_reports_the_stiffness_at_the_tool() {
+    let out = kedopt()
+        .args(["modes", "studies/paper.toml", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = &v["stiffness"];
+    let k = s["k_n_per_um"]["lateral_min"].as_f64().unwrap();
+    assert!((k - 1e-6 / 1.914333537807e-07).abs() < 1e-6 * k, "{s}");
+    assert_eq!(s["compliance_m_per_n"].as_array().unwrap().len(), 3);
+    assert!((s["tool_point_m"][2].as_f64().unwrap() - 0.1675).abs() < 1e-12);
+    let out = kedopt()
+        .args(["modes", "studies/paper.toml"])
+        .output()
+        .unwrap();
+    let t = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        t.contains("Static stiffness at the tool point") && t.contains("5.224"),
+        "{t}"
+    );
+}

@@ -1,4 +1,4 @@
-//! Static stiffness at the tool (issue 21, docs/model.md Sect. 9): closed-form frames, the
+//! Static stiffness at the tool (issue 21, docs/model.md Sect. 8): closed-form frames, the
 //! whole mechanism against the independent frame code `tools/frame_check`, and the
 //! properties of the tool-point compliance (symmetry, positive definiteness, fast path equal
 //! to the dense reference path, linearity of the static solve).

@@ -1,4 +1,4 @@
-//! Static stiffness at the tool (docs/model.md Sect. 9; paper Eq. 30 with the external forces
+//! Static stiffness at the tool (docs/model.md Sect. 8; paper Eq. 30 with the external forces
 //! F_s and no inertia, `K U = F_s`). The tool point is `T = P + d w`, `d` the study's
 //! `[stiffness] tool_offset_m`, `w` the tool axis of sub-plate I, which carries the tool. A
 //! force `F` at T acts on sub-plate I as `F` at P plus the moment `d w x F` (both lie in the

@@ -479,12 +479,20 @@ pub fn bench(
     } else {
         println!("{}", table(&j, &targets));
     }
+    let default = out.is_none();
     let out =
         out.or_else(|| (study.name() == "paper").then(|| PathBuf::from("reports/performance.md")));
     if let Some(path) = out {
         let md = markdown(&j, &targets, REPS_POSE, REPS_DESIGN);
         write(&path, &md)?;
-        eprintln!("wrote {}", path.display());
+        if default {
+            eprintln!(
+                "wrote {} (the paper study's default, overwritten; -o FILE writes elsewhere)",
+                path.display()
+            );
+        } else {
+            eprintln!("wrote {}", path.display());
+        }
     }
     Ok(())
 }

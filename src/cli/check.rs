@@ -19,6 +19,10 @@ refuses (exit 2) unless --allow-other-study, which compares with a loud warning.
 
 Quantities and their tolerances:
   F and mass     |run - baseline| / |baseline|            (default 1e-6)
+  certified F    the least f1 over the continuous workspace (docs/fidelity.md), as F
+  stiffness      the optimum's least lateral stiffness at the tool over the workspace
+                 (docs/model.md Sect. 8), as F, where the baseline has it
+  Pareto fronts  every front point by its cap: F, certified F, mass; and the front's size
   design values  |run - baseline| / (upper - lower)       (default: the solver's final
                  radius rho_end, e.g. 1e-4; a fixed value: relative to the baseline value)
   status         equal
@@ -66,6 +70,19 @@ pub fn certified(v: &Value) -> Option<f64> {
         _ => v.get("optimum")?,
     };
     d.get("certified")?.get("certified_hz")?.as_f64()
+}
+
+/// The certified least lateral stiffness at the tool [N/um] of a results.json's optimum
+/// (docs/model.md Sect. 8), where it has one.
+pub fn certified_stiffness(v: &Value) -> Option<f64> {
+    let d = match v.get("kind")?.as_str()? {
+        "pareto" => v.get("chosen")?,
+        _ => v.get("optimum")?,
+    };
+    d.get("stiffness")?
+        .get("lateral_min")?
+        .get("certified_n_per_um")?
+        .as_f64()
 }
 
 /// One compared quantity.
@@ -154,6 +171,15 @@ pub fn compare(run: &Value, base: &Value, tol: &CheckTolerances) -> Result<Vec<R
         let c1 = certified(run).unwrap_or(f64::NAN);
         let mut row = num("certified F [Hz]", c0, c1, &tol.objective_hz);
         row.ok = row.ok && c1.is_finite();
+        rows.push(row);
+    }
+    // The optimum's least lateral stiffness at the tool over the workspace, where the baseline
+    // has one: a design change that keeps F but softens the tool is a regression too. It
+    // follows the design, so F's relative tolerance applies.
+    if let Some(k0) = certified_stiffness(base) {
+        let k1 = certified_stiffness(run).unwrap_or(f64::NAN);
+        let mut row = num("least lateral stiffness [N/um]", k0, k1, &tol.objective_hz);
+        row.ok = row.ok && k1.is_finite();
         rows.push(row);
     }
     let mut vars = ranges(base);
@@ -366,26 +392,70 @@ pub fn check(
         run_path.display(),
         baseline.display()
     );
-    s.push_str(&format!(
-        "  {:<12} {:>16} {:>16} {:>12} {:>10}  relative to\n",
-        "quantity", "baseline", "run", "difference", "tolerance"
-    ));
-    for r in &bad {
-        s.push_str(&format!(
-            "  {:<12} {:>16} {:>16} {:>12.3e} {:>10.1e}  {}\n",
-            r.quantity, r.baseline, r.run, r.diff, r.tolerance, r.relative_to
-        ));
-    }
+    s.push_str(&regression_table(&bad));
     s.push_str(
         "\nIf the change is intended, re-bless the baseline (see README, \"CI regression gate\").",
     );
     Err(CliError::Regression(s))
 }
 
+/// The failed rows as a table, the quantity column as wide as its longest name (a fixed
+/// width misaligned "certified F [Hz]" and the front points' names).
+fn regression_table(bad: &[&Row]) -> String {
+    let w = bad
+        .iter()
+        .map(|r| r.quantity.chars().count())
+        .chain(["quantity".len()])
+        .max()
+        .unwrap_or(8);
+    let mut s = format!(
+        "  {:<w$} {:>16} {:>16} {:>12} {:>10}  relative to\n",
+        "quantity", "baseline", "run", "difference", "tolerance"
+    );
+    for r in bad {
+        s.push_str(&format!(
+            "  {:<w$} {:>16} {:>16} {:>12.3e} {:>10.1e}  {}\n",
+            r.quantity, r.baseline, r.run, r.diff, r.tolerance, r.relative_to
+        ));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use serde_json::json;
+
+    /// Issue 20 item 11: every column of the regression table starts at one place whatever
+    /// the quantity's name.
+    #[test]
+    fn regression_table_columns_align() {
+        let row = |q: &str| Row {
+            quantity: q.into(),
+            baseline: "1.000000000".into(),
+            run: "0.980000000".into(),
+            diff: 0.02,
+            relative_to: "baseline value".into(),
+            tolerance: 1e-6,
+            ok: false,
+        };
+        let rows = [
+            row("F [Hz]"),
+            row("certified F [Hz]"),
+            row("30.000 kg: certified F [Hz]"),
+        ];
+        let refs: Vec<&Row> = rows.iter().collect();
+        let t = regression_table(&refs);
+        let starts: Vec<usize> = t
+            .lines()
+            .skip(1)
+            .map(|l| l.find("1.000000000").unwrap())
+            .collect();
+        assert!(starts.windows(2).all(|w| w[0] == w[1]), "{t}");
+        let head = t.lines().next().unwrap();
+        let base_end = head.find("baseline").unwrap() + "baseline".len();
+        assert_eq!(base_end, starts[0] + "1.000000000".len(), "{t}");
+    }
 
     fn result(study: &str, sha: &str, f: f64, w: f64, evals: u64) -> Value {
         json!({
@@ -421,6 +491,35 @@ mod tests {
         // A fixed value must not move.
         let r1 = rows.iter().find(|r| r.quantity == "r1").unwrap();
         assert!(r1.ok && r1.relative_to == "baseline value");
+    }
+
+    /// The optimum's certified least lateral stiffness at the tool is gated where the
+    /// baseline has it: 2 % softer fails, and a run that lost it fails.
+    #[test]
+    fn the_optimum_stiffness_is_compared() {
+        let mut base = result("ci", "a", 100.0, 0.02, 40);
+        base["optimum"] = json!({"stiffness": {"lateral_min": {"certified_n_per_um": 12.5}}});
+        let (tol, _) = tolerances(&base);
+        let row = |run: &Value| {
+            compare(run, &base, &tol)
+                .unwrap()
+                .into_iter()
+                .find(|r| r.quantity == "least lateral stiffness [N/um]")
+                .unwrap()
+        };
+        assert!(row(&base).ok);
+        let mut softer = base.clone();
+        softer["optimum"]["stiffness"]["lateral_min"]["certified_n_per_um"] = json!(12.25);
+        assert!(!row(&softer).ok);
+        let mut lost = base.clone();
+        lost["optimum"] = json!({});
+        assert!(!row(&lost).ok);
+        // a baseline without it gates nothing more
+        let plain = result("ci", "a", 100.0, 0.02, 40);
+        assert!(compare(&base, &plain, &tol)
+            .unwrap()
+            .iter()
+            .all(|r| r.quantity != "least lateral stiffness [N/um]"));
     }
 
     #[test]

@@ -107,9 +107,9 @@ pub enum Command {
         /// Print one JSON object instead of the tables.
         #[arg(long)]
         json: bool,
-        /// Also write the Markdown report here (default on the `paper` study:
-        /// reports/performance.md).
-        #[arg(long)]
+        /// Also write the Markdown report here. Default: on the `paper` study the committed
+        /// reports/performance.md (overwritten, and said so), on any other study none.
+        #[arg(short, long, value_name = "FILE")]
         out: Option<PathBuf>,
         /// Also time the optimiser alone: this optimise study's run replayed from its own
         /// history, beside the model's time for the same evaluations.

@@ -107,6 +107,10 @@ pub fn modes(
     Ok(())
 }
 
+/// How far past the workspace's edge a pose may lie and still count as on it [deg]: half a
+/// thousandth of a degree, the rounding of angles typed to three decimals.
+const ANGLE_TOL_DEG: f64 = 5e-4;
+
 /// Why `pose` lies outside the study's workspace (`None` when inside): `kedopt modes` still
 /// analyses it, but the study's maps and optimisations never see it.
 pub fn outside_workspace(study: &Study, pose: Pose) -> Option<String> {
@@ -116,18 +120,20 @@ pub fn outside_workspace(study: &Study, pose: Pose) -> Option<String> {
     match w.kind {
         WorkspaceType::Cone => {
             let tilt = pose.tilt().to_degrees();
-            (tilt > w.tilt_max_deg + 1e-9).then(|| {
+            // angles typed to a thousandth of a degree (the docs' rim poses) land within
+            // a few 1e-4 deg of the rim: that is on it, not outside
+            (tilt > w.tilt_max_deg + ANGLE_TOL_DEG).then(|| {
                 format!(
-                    "theta1 = {t1} deg, theta2 = {t2} deg tilts the tool axis {tilt:.2} deg, outside the study's workspace (cone, tilt <= {} deg)",
+                    "theta1 = {t1:.3} deg, theta2 = {t2:.3} deg tilts the tool axis {tilt:.3} deg, outside the study's workspace (cone, tilt <= {} deg)",
                     w.tilt_max_deg
                 )
             })
         }
         WorkspaceType::Box => {
-            let out = |t: f64, r: [f64; 2]| t < r[0] - 1e-9 || t > r[1] + 1e-9;
+            let out = |t: f64, r: [f64; 2]| t < r[0] - ANGLE_TOL_DEG || t > r[1] + ANGLE_TOL_DEG;
             (out(t1, w.theta1_deg) || out(t2, w.theta2_deg)).then(|| {
                 format!(
-                    "theta1 = {t1} deg, theta2 = {t2} deg is outside the study's workspace (box, theta1 in {:?}, theta2 in {:?} deg)",
+                    "theta1 = {t1:.3} deg, theta2 = {t2:.3} deg is outside the study's workspace (box, theta1 in {:?}, theta2 in {:?} deg)",
                     w.theta1_deg, w.theta2_deg
                 )
             })

@@ -1,4 +1,4 @@
-//! The static stiffness section of a report (docs/model.md Sect. 9): a table of the designs'
+//! The static stiffness section of a report (docs/model.md Sect. 8): a table of the designs'
 //! stiffness at home and their least over the workspace, and maps of the least lateral and
 //! the axial stiffness at the tool, on one colour scale per quantity so the designs compare.
 

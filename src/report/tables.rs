@@ -38,7 +38,7 @@ pub fn modal_table_md(modes: &[ModeInfo]) -> String {
     )
 }
 
-/// The static stiffness at the tool at one pose, in words and a table (docs/model.md Sect. 9).
+/// The static stiffness at the tool at one pose, in words and a table (docs/model.md Sect. 8).
 pub fn stiffness_md(s: &crate::analysis::ToolStiffness, offset_m: f64) -> String {
     let k = &s.k_n_per_um;
     let t = s.tool_point_m.map(|v| v * 1e3);

@@ -1,4 +1,4 @@
-//! The static stiffness at the tool over the workspace (docs/model.md Sect. 9).
+//! The static stiffness at the tool over the workspace (docs/model.md Sect. 8).
 
 use serde::{Deserialize, Serialize};
 

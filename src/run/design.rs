@@ -65,7 +65,7 @@ pub fn certified(
     .map(|(c, _)| c)
 }
 
-/// The static stiffness at the tool of `design` (docs/model.md Sect. 9): at home, at every
+/// The static stiffness at the tool of `design` (docs/model.md Sect. 8): at home, at every
 /// map pose, and the least lateral and axial stiffness over the continuous workspace by the
 /// search that certifies f1.
 pub fn stiffness_report(

@@ -232,7 +232,7 @@ impl Default for PaperSettings {
     }
 }
 
-/// The static stiffness at the tool (`[stiffness]`, docs/model.md Sect. 9): where the tool
+/// The static stiffness at the tool (`[stiffness]`, docs/model.md Sect. 8): where the tool
 /// point is and whether the self-weight sag is computed. Every study reports the stiffness;
 /// these say at which point.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

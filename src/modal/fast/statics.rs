@@ -1,6 +1,6 @@
 //! Static solves `K X = B` on the fast path's envelope: one LDLt of the K written through
 //! [`FastSolver::prepared_buffers`], in buffers of its own, so the modal solve's factor and
-//! results are untouched (the static response of docs/model.md Sect. 9, paper Eq. 30 with
+//! results are untouched (the static response of docs/model.md Sect. 8, paper Eq. 30 with
 //! the external forces F_s and no inertia).
 
 use super::super::ModalError;
