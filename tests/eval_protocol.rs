@@ -174,3 +174,24 @@ fn eval_keeps_the_slenderness_rule() {
     assert_eq!(lines[1]["feasible"], true, "{}", lines[1]);
     assert!(lines[1]["violation"].is_null(), "{}", lines[1]);
 }
+
+/// Issue 20 item 12: a key given twice is refused (serde_json would keep the last silently),
+/// a line without `x` says `x` is missing and names the stray key, a non-object says what it
+/// got; the stream goes on after each.
+#[test]
+fn duplicate_and_stray_keys_are_named() {
+    let lines = eval_lines_of(
+        "studies/ci.toml",
+        "{\"x\": {\"r1\": 0.06, \"r1\": 0.07}}\n{\"y\": 1}\n[1, 2]\n{\"x\": {}}\n",
+    );
+    assert_eq!(lines.len(), 4);
+    let err = |i: usize| lines[i]["error"].as_str().unwrap_or("").to_string();
+    assert!(err(0).contains("duplicate key `r1`"), "{}", err(0));
+    assert!(
+        err(1).contains("unknown key `y`") && err(1).contains("`x` is missing"),
+        "{}",
+        err(1)
+    );
+    assert!(err(2).contains("got an array"), "{}", err(2));
+    assert!(lines[3]["error"].is_null() && lines[3]["objective"].is_number());
+}

@@ -37,7 +37,8 @@ Otherwise every stdin line is one design and gets exactly one stdout line, flush
 A design outside its bounds, over the mass cap, below min_clearance_m or breaking a
 [[optimise.linear]] constraint is
 still evaluated, with feasible = false and `violation` naming each broken bound or
-constraint. A malformed or blank line gets an answer with `error` set; the stream goes on.
+constraint. A malformed or blank line, a key given twice, a key other than `x` gets an
+answer with `error` set; the stream goes on.
 Fields are only added between versions, never renamed or removed.";
 
 pub fn describe(problem: &KedProblem, study: &Study) -> Value {
@@ -63,12 +64,31 @@ pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
     if line.trim().is_empty() {
         return fail("blank line: expected {\"x\": {...}} or {\"x\": [...]}".into());
     }
-    let v: Value = match serde_json::from_str(line) {
+    let v: Value = match parse_line(line) {
         Ok(v) => v,
-        Err(e) => return fail(format!("malformed JSON: {e}")),
+        Err(e) => return fail(e),
     };
+    let Some(obj) = v.as_object() else {
+        return fail(format!(
+            "expected an object {{\"x\": {{...}}}} or {{\"x\": [...]}}, got {}",
+            kind_of(&v)
+        ));
+    };
+    let unknown: Vec<&str> = obj
+        .keys()
+        .map(String::as_str)
+        .filter(|k| *k != "x")
+        .collect();
+    if !unknown.is_empty() {
+        return fail(format!(
+            "unknown key{} {} (a line holds only `x`, the design: {{\"x\": {{...}}}} or {{\"x\": [...]}}){}",
+            if unknown.len() > 1 { "s" } else { "" },
+            unknown.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "),
+            if obj.contains_key("x") { "" } else { "; `x` is missing" }
+        ));
+    }
     let Some(x) = v.get("x") else {
-        return fail("expected an object {\"x\": {...}} or {\"x\": [...]}".into());
+        return fail("`x` is missing: expected {\"x\": {...}} or {\"x\": [...]}".into());
     };
     let mut design = problem.base.clone();
     for (k, s) in problem.keys.iter().zip(&problem.start) {
@@ -149,6 +169,91 @@ pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
             json!({"objective": null, "mass_kg": mass, "feasible": false, "f1_hz": [], "error": reason, "violation": violation, "clearance_m": clearance, "time_s": t.elapsed().as_secs_f64()})
         }
     }
+}
+
+/// What a JSON value is, for messages.
+fn kind_of(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Parse one protocol line, refusing a key repeated within one object (serde_json keeps
+/// the last silently, so `{"x": {"r1": 0.06, "r1": 0.07}}` would evaluate a design the
+/// client did not mean).
+fn parse_line(line: &str) -> Result<Value, String> {
+    use serde::de::{Deserializer, MapAccess, SeqAccess, Visitor};
+    struct Checked;
+    impl<'de> Visitor<'de> for Checked {
+        type Value = Value;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a JSON value")
+        }
+        fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+            Ok(Value::Bool(v))
+        }
+        fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_f64<E>(self, v: f64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+            Ok(Value::String(v.to_string()))
+        }
+        fn visit_string<E>(self, v: String) -> Result<Value, E> {
+            Ok(Value::String(v))
+        }
+        fn visit_unit<E>(self) -> Result<Value, E> {
+            Ok(Value::Null)
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Value, A::Error> {
+            let mut v = Vec::new();
+            while let Some(x) = a.next_element_seed(Seed)? {
+                v.push(x);
+            }
+            Ok(Value::Array(v))
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Value, A::Error> {
+            let mut m = serde_json::Map::new();
+            while let Some(k) = a.next_key::<String>()? {
+                let v = a.next_value_seed(Seed)?;
+                if m.insert(k.clone(), v).is_some() {
+                    return Err(serde::de::Error::custom(format!(
+                        "duplicate key `{k}` (each key once per object)"
+                    )));
+                }
+            }
+            Ok(Value::Object(m))
+        }
+    }
+    struct Seed;
+    impl<'de> serde::de::DeserializeSeed<'de> for Seed {
+        type Value = Value;
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+            d.deserialize_any(Checked)
+        }
+    }
+    let mut de = serde_json::Deserializer::from_str(line);
+    let v = de
+        .deserialize_any(Checked)
+        .and_then(|v| de.end().map(|_| v))
+        .map_err(|e| {
+            if e.is_data() {
+                e.to_string()
+            } else {
+                format!("malformed JSON: {e}")
+            }
+        })?;
+    Ok(v)
 }
 
 pub fn eval(study: &Study, describe_only: bool, exec: &Executor) -> Result<(), CliError> {
