@@ -228,3 +228,43 @@ fn modes_reports_the_stiffness_at_the_tool() {
         "{t}"
     );
 }
+
+/// Issue 20 item 9: a key the study's kind does not read is warned about with its line (a
+/// Pareto study's `[optimise] budget`: each cap runs `budget_per_cap`), in plain English
+/// ("an optimise study", "1 pose"); the shipped studies warn about nothing.
+#[test]
+fn validate_warns_about_keys_that_do_nothing() {
+    let dir = tmp("validate-ignored");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string("studies/ci-pareto.toml").unwrap();
+    let f = dir.join("p.toml");
+    std::fs::write(
+        &f,
+        src.replace("[optimise]\n", "[optimise]\nbudget = 300\n"),
+    )
+    .unwrap();
+    let err = stderr_of_success(kedopt().arg("validate").arg(&f));
+    assert!(
+        err.contains("`budget` does nothing in a pareto study")
+            && err.contains("budget_per_cap")
+            && err.contains("p.toml:"),
+        "{err}"
+    );
+    let one = dir.join("one.toml");
+    std::fs::write(
+        &one,
+        "[study]\nname = \"x\"\nkind = \"optimise\"\ndescription = \"d\"\n[workspace]\ntype = \"cone\"\ntilt_max_deg = 30.0\ngrid = 1\n\
+         [optimise]\nmass_max_kg = 22.318\n[optimise.variables]\nr1 = { lower = 0.05, upper = 0.07 }\n[paper]\n",
+    )
+    .unwrap();
+    let err = stderr_of_success(kedopt().arg("validate").arg(&one));
+    assert!(err.contains("(optimise study `x`, 1 pose)"), "{err}");
+    assert!(err.contains("does not apply to an optimise study"), "{err}");
+    for s in std::fs::read_dir("studies").unwrap() {
+        let p = s.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let err = stderr_of_success(kedopt().arg("validate").arg(&p));
+            assert!(!err.contains("warning"), "{}: {err}", p.display());
+        }
+    }
+}

@@ -204,11 +204,11 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
                 eprintln!("warning: {w}");
             }
             eprintln!(
-                "{}: ok ({} study `{}`, {} poses)",
+                "{}: ok ({} study `{}`, {})",
                 study.display(),
                 crate::study::kind_name(s.file.study.kind),
                 s.name(),
-                s.samples.len()
+                crate::study::count(s.samples.len(), "pose")
             );
             Ok(())
         }
@@ -232,13 +232,28 @@ pub fn unused_tables(study: &Study) -> Vec<String> {
     };
     let kind = study.file.study.kind;
     let used: &[&str] = match kind {
-        Kind::Paper => &["study", "design", "model", "workspace", "paper"],
-        Kind::Optimise => &["study", "design", "model", "workspace", "optimise"],
+        Kind::Paper => &[
+            "study",
+            "design",
+            "model",
+            "workspace",
+            "stiffness",
+            "paper",
+        ],
+        Kind::Optimise => &[
+            "study",
+            "design",
+            "model",
+            "workspace",
+            "stiffness",
+            "optimise",
+        ],
         Kind::Pareto => &[
             "study",
             "design",
             "model",
             "workspace",
+            "stiffness",
             "optimise",
             "pareto",
         ],
@@ -247,21 +262,23 @@ pub fn unused_tables(study: &Study) -> Vec<String> {
             "design",
             "model",
             "workspace",
+            "stiffness",
             "optimise",
             "solvers",
         ],
     };
-    let name = crate::study::kind_name(kind);
+    let name = crate::study::a_kind(kind);
     doc.iter()
         .filter(|(k, v)| v.is_table() && !used.contains(&k.as_str()))
         .map(|(k, _)| {
+            // a table that is there is checked whatever the kind (one rule for all)
             let also = if k == "optimise" {
-                " (only `kedopt eval` reads it)"
+                " (only `kedopt eval` reads it); it is still checked"
             } else {
-                ""
+                "; it is still checked"
             };
             format!(
-                "{}: [{k}] does not apply to a {name} study: `kedopt run` ignores it{also}",
+                "{}: [{k}] does not apply to {name} study: `kedopt run` ignores it{also}",
                 study.path.display()
             )
         })

@@ -39,9 +39,9 @@ pub fn run(
     match study.file.study.kind {
         Kind::Paper => {
             eprintln!(
-                "running paper study `{}` ({} poses)",
+                "running paper study `{}` ({})",
                 study.name(),
-                study.samples.len()
+                crate::study::count(study.samples.len(), "pose")
             );
             let t = std::time::Instant::now();
             let res = compute::paper::run(study, exec).map_err(fail)?;
@@ -148,8 +148,13 @@ pub fn rerender(dir: &Path) -> Result<(), CliError> {
         .ok_or_else(|| CliError::Usage(format!("{}: no `kind`", path.display())))?;
     let bad = |e: serde_json::Error| {
         CliError::Usage(format!(
-            "{}: not a {kind} results.json ({e})",
-            path.display()
+            "{}: not {} {kind} results.json ({e})",
+            path.display(),
+            if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                "an"
+            } else {
+                "a"
+            }
         ))
     };
     let mut merged_peers = false;

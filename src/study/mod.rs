@@ -81,6 +81,25 @@ pub fn kind_name(k: Kind) -> &'static str {
     }
 }
 
+/// "a paper", "an optimise", ...: the kind with its article, for messages.
+pub fn a_kind(k: Kind) -> &'static str {
+    match k {
+        Kind::Paper => "a paper",
+        Kind::Optimise => "an optimise",
+        Kind::Pareto => "a pareto",
+        Kind::Solvers => "a solvers",
+    }
+}
+
+/// `n` and the noun, singular for one: "1 pose", "49 poses".
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Meta {
@@ -436,6 +455,71 @@ pub struct StudyFile {
     pub solvers: Option<SolversSpec>,
 }
 
+/// Keys the study sets that its kind does not read (another table's key replaces them), as
+/// `(key, why)`: a value that does nothing should not look as if it did. Only keys written in
+/// the file count (defaults are not the user's).
+fn ignored_keys(f: &StudyFile, source: &str) -> Vec<(String, String)> {
+    let Ok(doc) = source.parse::<toml::Table>() else {
+        return vec![];
+    };
+    let has = |table: &str, key: &str| {
+        doc.get(table)
+            .and_then(|t| t.as_table())
+            .is_some_and(|t| t.contains_key(key))
+    };
+    let mut out = Vec::new();
+    let mut ignored = |table: &str, key: &str, why: &str| {
+        if has(table, key) {
+            out.push((
+                format!("{table}.{key}"),
+                format!(
+                    "`{key}` does nothing in {} study: {why}",
+                    a_kind(f.study.kind)
+                ),
+            ));
+        }
+    };
+    match f.study.kind {
+        Kind::Pareto => {
+            ignored(
+                "optimise",
+                "budget",
+                "every cap runs `[pareto] budget_per_cap` evaluations",
+            );
+            ignored("optimise", "refine_poses", "the front's caps are run on the study's grid (`kedopt run` of an optimise study refines)");
+            ignored(
+                "optimise",
+                "compare_slenderness",
+                "only an optimise study runs the comparison",
+            );
+        }
+        Kind::Solvers => {
+            ignored(
+                "optimise",
+                "budget",
+                "every solver runs `[solvers] budget` evaluations",
+            );
+            ignored(
+                "optimise",
+                "solver",
+                "the solvers compared are `[solvers] solvers`",
+            );
+            ignored(
+                "optimise",
+                "refine_poses",
+                "the comparison runs on the study's grid",
+            );
+            ignored(
+                "optimise",
+                "compare_slenderness",
+                "only an optimise study runs the comparison",
+            );
+        }
+        Kind::Paper | Kind::Optimise => {}
+    }
+    out
+}
+
 /// A loaded, validated study.
 #[derive(Clone, Debug)]
 pub struct Study {
@@ -454,6 +538,7 @@ impl Study {
         let file = self.path.display().to_string();
         plausibility_warnings(&self.file)
             .into_iter()
+            .chain(ignored_keys(&self.file, &self.source))
             .map(|(k, m)| diagnostic::for_key(&file, &self.source, &k, m))
             .collect()
     }
