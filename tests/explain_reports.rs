@@ -402,3 +402,68 @@ fn an_edited_design_is_named_the_study_design() {
         "{md}"
     );
 }
+
+/// Issue 20 item 5: one F per role, named, and one gain. The optimise and Pareto reports and
+/// the CLI headlines quote the gain in certified F (the least f1 over the continuous
+/// workspace), computed here from the results' own certified minima; the comparison table
+/// names its grid F and its certified F apart.
+#[test]
+fn one_gain_in_certified_f_everywhere() {
+    use kedopt::report::explain::{headline_optimise, headline_pareto};
+    let r: OptimiseResults = read("optimise");
+    let (oc, bc) = (
+        r.optimum.certified.as_ref().unwrap().certified_hz,
+        r.baseline.certified.as_ref().unwrap().certified_hz,
+    );
+    let gain = format!("{:+.1} %", 100.0 * (oc / bc - 1.0));
+    let md = file(&render::optimise(&r).unwrap(), "report.md");
+    let head = md
+        .lines()
+        .find(|l| l.contains("**Certified F**"))
+        .unwrap_or_else(|| panic!("no certified headline:\n{md}"));
+    assert!(
+        head.contains(&format!("{oc:.3} Hz")) && head.contains(&gain),
+        "{head}"
+    );
+    let table: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| grid F") || l.starts_with("| **certified F**"))
+        .collect();
+    assert_eq!(table.len(), 2, "{md}");
+    assert!(table[1].contains(&format!("**{gain}**")), "{}", table[1]);
+    let cli = headline_optimise(&r);
+    assert!(
+        cli.contains(&gain) && cli.contains(&format!("{oc:.3}")),
+        "{cli}"
+    );
+    // the grid-based gain is nowhere called the gain
+    let grid_gain = format!(
+        "{:+.1} %",
+        100.0 * (r.objective_hz / r.baseline.objective_hz - 1.0)
+    );
+    if grid_gain != gain {
+        assert!(!cli.contains(&grid_gain), "{cli}");
+        assert!(!head.contains(&grid_gain), "{head}");
+    }
+
+    let p: ParetoResults = read("pareto");
+    let (oc, bc) = (
+        p.chosen.certified.as_ref().unwrap().certified_hz,
+        p.baseline.certified.as_ref().unwrap().certified_hz,
+    );
+    let gain = format!("{:+.1} %", 100.0 * (oc / bc - 1.0));
+    let md = file(&render::pareto(&p).unwrap(), "report.md");
+    let line = md
+        .lines()
+        .find(|l| l.contains("the front reaches"))
+        .unwrap();
+    assert!(
+        line.contains(&format!("**{gain}**")) && line.contains(&format!("{oc:.3}")),
+        "{line}"
+    );
+    assert!(
+        headline_pareto(&p).contains(&gain),
+        "{}",
+        headline_pareto(&p)
+    );
+}

@@ -101,6 +101,14 @@ fn interrupted_then_resumed_at(study: &str, signal: &str, ready: &dyn Fn(&Path) 
         ready(&part) && kept < total,
         "interrupted part way: {kept} of {total} rows"
     );
+    // Issue 20 item 8: the partial report says it is partial and how to go on, and does not
+    // call an interrupted pose refinement "not accepted".
+    let rep = std::fs::read_to_string(part.join("report.md")).unwrap();
+    assert!(
+        rep.contains("This run was interrupted") && rep.contains("--resume"),
+        "{rep}"
+    );
+    assert!(!rep.contains("not accepted"), "{rep}");
 
     // A run killed mid-write leaves half a row: it must be skipped, not crash the resume.
     let mut f = std::fs::OpenOptions::new()
@@ -166,4 +174,52 @@ fn resume_into_a_folder_without_history_says_so() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("nothing to resume"), "{err}");
     assert!(!dir.join("history.csv").exists(), "no run was started");
+}
+
+/// Issue 20 item 8: a second interrupt quits at once, and says where the evaluations are and
+/// how to resume (the first one's message alone said "press again to quit now"). Signals do
+/// not queue, so the second is sent 20 ms after the first, while the run finishes its
+/// evaluations and report; a run that finished before it arrived is tried again.
+#[test]
+fn a_second_interrupt_quits_and_prints_the_resume_command() {
+    let part = tmp("resume-double-int");
+    for attempt in 0..4 {
+        let _ = std::fs::remove_dir_all(&part);
+        let child = kedopt()
+            .args(["run", STUDY, "-o"])
+            .arg(&part)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t = Instant::now();
+        while rows(&part) < 5 && t.elapsed() < Duration::from_secs(120) {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let pid = child.id().to_string();
+        let status = Command::new("sh")
+            .args([
+                "-c",
+                &format!("kill -INT {pid} && sleep 0.02 && kill -INT {pid}"),
+            ])
+            .status()
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "{err}");
+        let Some(line) = err.lines().find(|l| l.starts_with("quitting now:")) else {
+            assert!(
+                !status.success() || attempt < 3,
+                "the second interrupt was not seen: {err}"
+            );
+            continue;
+        };
+        assert!(
+            line.contains("history.csv")
+                && line.contains(&format!("-o {} --resume", part.display())),
+            "{line}"
+        );
+        return;
+    }
+    panic!("the run always finished before the second interrupt");
 }

@@ -20,9 +20,12 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
     FLAG.get_or_init(|| {
         let f = Arc::new(AtomicBool::new(false));
         let g = f.clone();
-        // Second signal: leave at once (history rows are already flushed).
+        // Second signal: leave at once (history rows are already flushed), saying how to go on.
         let _ = ctrlc::set_handler(move || {
             if g.swap(true, Ordering::SeqCst) {
+                if let Some(h) = resume_hint().lock().ok().and_then(|h| h.clone()) {
+                    eprintln!("\nquitting now: {h}");
+                }
                 std::process::exit(130);
             }
             eprintln!("\ninterrupt received: finishing the evaluations under way, then saving (press again to quit now)");
@@ -30,6 +33,26 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
         f
     })
     .clone()
+}
+
+/// What a second interrupt prints before quitting: where the evaluations are and the command
+/// that resumes ([`set_resume_hint`]; none outside a study run).
+fn resume_hint() -> &'static Mutex<Option<String>> {
+    static HINT: OnceLock<Mutex<Option<String>>> = OnceLock::new();
+    HINT.get_or_init(|| Mutex::new(None))
+}
+
+/// Tell the interrupt handler how the run writing into `dir` resumes: a second Ctrl-C then
+/// prints it instead of quitting silently.
+pub fn set_resume_hint(dir: &Path, study: &crate::study::Study) {
+    let h = format!(
+        "every evaluation so far is in {}; run `{}` to continue",
+        dir.join("history.csv").display(),
+        resume_command(dir, study)
+    );
+    if let Ok(mut g) = resume_hint().lock() {
+        *g = Some(h);
+    }
 }
 
 /// Progress on stderr: a bar on a terminal, plain lines every few seconds otherwise.

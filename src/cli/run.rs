@@ -26,6 +26,7 @@ pub fn run(
 ) -> Result<(), CliError> {
     let dir = out_dir(study, out);
     let monitor = CliMonitor::new(&dir, resume, &study.sha256);
+    super::monitor::set_resume_hint(&dir, study);
     let ctx = Context {
         executor: exec.clone(),
         interrupt: interrupt_flag(),

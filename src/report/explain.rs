@@ -150,40 +150,68 @@ pub fn baseline_note_md(name: &str, violations: &[String]) -> String {
     )
 }
 
-/// The line `kedopt run` ends with: F, mass, the baseline beside it, the status, and the
-/// least f1 over the continuous workspace (the number that holds).
+/// The gain of a design over another in certified F (the least f1 over the continuous
+/// workspace, the number that holds): the one gain every report and headline quotes
+/// (issue 20 item 5), in percent. None where either lacks a certified minimum.
+pub fn certified_gain(
+    design: &crate::results::DesignReport,
+    base: &crate::results::DesignReport,
+) -> Option<f64> {
+    let (o, b) = (design.certified.as_ref()?, base.certified.as_ref()?);
+    Some(100.0 * (o.certified_hz / b.certified_hz - 1.0))
+}
+
+/// The line `kedopt run` ends with: F (the optimiser's, on its pose set), mass, the status,
+/// and the certified F of the optimum and the baseline with the one gain between them.
 pub fn headline_optimise(r: &OptimiseResults) -> String {
-    let certified = r.optimum.certified.as_ref().map_or(String::new(), |c| {
-        format!("; {:.3} Hz over the continuous workspace", c.certified_hz)
-    });
+    let certified = match (&r.optimum.certified, &r.baseline.certified) {
+        (Some(o), Some(b)) => format!(
+            "; certified F over the continuous workspace {:.3} Hz ({}: {:.3} Hz, {:+.1} %)",
+            o.certified_hz,
+            baseline_label("study design", &r.baseline_violations),
+            b.certified_hz,
+            100.0 * (o.certified_hz / b.certified_hz - 1.0)
+        ),
+        _ => format!(
+            " ({}: {:.3} Hz at {:.3} kg)",
+            baseline_label("study design", &r.baseline_violations),
+            r.baseline.objective_hz,
+            r.baseline.mass_kg.total
+        ),
+    };
     format!(
-        "F = {:.3} Hz at {:.3} kg ({}: {:.3} Hz at {:.3} kg, {:+.1} %); {} after {} evaluations{certified}",
-        r.objective_hz,
-        r.mass_kg,
-        baseline_label("study design", &r.baseline_violations),
-        r.baseline.objective_hz,
-        r.baseline.mass_kg.total,
-        100.0 * (r.objective_hz / r.baseline.objective_hz - 1.0),
-        r.status,
-        r.evaluations
+        "F = {:.3} Hz at {:.3} kg; {} after {} evaluations{certified}",
+        r.objective_hz, r.mass_kg, r.status, r.evaluations
     )
 }
 
 /// [`headline_optimise`] of a Pareto study: the front's span and its point at the reference
-/// mass.
+/// mass, in certified F with the one gain over the study's design.
 pub fn headline_pareto(r: &ParetoResults) -> String {
     let (first, last) = (r.front.first(), r.front.last());
+    let at = match (&r.chosen.certified, &r.baseline.certified) {
+        (Some(o), Some(b)) => format!(
+            "certified F {:.3} Hz ({}: {:.3} Hz, {:+.1} %)",
+            o.certified_hz,
+            baseline_label(r.provenance.design_name(), &r.baseline_violations),
+            b.certified_hz,
+            100.0 * (o.certified_hz / b.certified_hz - 1.0)
+        ),
+        _ => format!(
+            "F = {:.3} Hz ({}: {:.3} Hz)",
+            r.chosen.objective_hz,
+            baseline_label(r.provenance.design_name(), &r.baseline_violations),
+            r.baseline.objective_hz
+        ),
+    };
     format!(
-        "front of {} points, {:.2} to {:.2} kg, F {:.1} to {:.1} Hz; at {:.3} kg F = {:.3} Hz ({}: {:.3} Hz)",
+        "front of {} points, {:.2} to {:.2} kg, F {:.1} to {:.1} Hz; at {:.3} kg {at}",
         r.front.len(),
         first.map_or(f64::NAN, |p| p.mass_kg),
         last.map_or(f64::NAN, |p| p.mass_kg),
         first.map_or(f64::NAN, |p| p.objective_hz),
         last.map_or(f64::NAN, |p| p.objective_hz),
         r.chosen.mass_kg.total,
-        r.chosen.objective_hz,
-        baseline_label(r.provenance.design_name(), &r.baseline_violations),
-        r.baseline.objective_hz
     )
 }
 

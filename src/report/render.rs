@@ -504,12 +504,28 @@ pub fn comparison_md(r: &OptimiseResults) -> String {
         ),
     ]);
     rows.push(vec![
-        format!("**F** = {} [Hz]", objective_label(&r.objective)),
+        format!(
+            "grid F = {} over the {} grid poses [Hz]",
+            objective_label(&r.objective),
+            b.map.points.len()
+        ),
         "maximised".into(),
         format!("{:.3}", b.objective_hz),
-        format!("**{:.3}**", o.objective_hz),
+        format!("{:.3}", o.objective_hz),
         format!("{:+.1} %", 100.0 * (o.objective_hz / b.objective_hz - 1.0)),
     ]);
+    if let (Some(bc), Some(oc)) = (&b.certified, &o.certified) {
+        rows.push(vec![
+            "**certified F** = least f1 over the continuous workspace [Hz]".into(),
+            String::new(),
+            format!("{:.3}", bc.certified_hz),
+            format!("**{:.3}**", oc.certified_hz),
+            format!(
+                "**{:+.1} %**",
+                100.0 * (oc.certified_hz / bc.certified_hz - 1.0)
+            ),
+        ]);
+    }
     for k in 0..4 {
         if let (Some(bm), Some(om)) = (b.home_modes.get(k), o.home_modes.get(k)) {
             rows.push(vec![
@@ -543,7 +559,25 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
     let notes = solver_notes(&r.message);
     // With pose refinement the status is the first round's (the optimisation proper); the
     // later rounds' are in the refinement table.
+    let interrupted = r.status == crate::optim::Status::Interrupted
+        || r.refinement.as_ref().is_some_and(|rf| {
+            rf.rounds
+                .iter()
+                .any(|x| x.status == crate::optim::Status::Interrupted)
+        });
     let (refined, poses) = match &r.refinement {
+        Some(rf) if interrupted && !rf.accepted => {
+            let added = rf.added_poses.len();
+            let grid = r.f1_hz.len() - added;
+            (
+                format!(
+                    ", then pose refinement **interrupted** after {added} added pose{} ({} evaluations)",
+                    if added == 1 { "" } else { "s" },
+                    rf.extra_evaluations
+                ),
+                format!("{grid} workspace poses and the {added} that pose refinement added"),
+            )
+        }
         Some(rf) => {
             let added = rf.added_poses.len();
             let grid = r.f1_hz.len() - added;
@@ -566,7 +600,7 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
     md.push_str(&format!(
         "\nSolver `{}`: **{}**{refined}; {} model evaluations in {:.1} s ({} iterations, {} failed QP steps{}).\n\n\
          Maximise F = {} over {poses}, subject to total mass <= {:.3} kg{}.\n\n\
-         **F = {:.3} Hz at {:.3} kg** ({base}: {:.3} Hz at {:.3} kg).\n",
+         **F = {:.3} Hz at {:.3} kg** on those poses.{}\n",
         solver_label(&r.solver),
         r.status,
         r.evaluations,
@@ -579,9 +613,28 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         linear_clause(&r.constraints),
         r.objective_hz,
         r.mass_kg,
-        r.baseline.objective_hz,
-        r.baseline.mass_kg.total
+        match (&r.optimum.certified, &r.baseline.certified) {
+            (Some(o), Some(b)) => format!(
+                " **Certified F**, the least f1 over the continuous workspace: **{:.3} Hz** ({base}: {:.3} Hz at {:.3} kg), **{:+.1} %**.",
+                o.certified_hz,
+                b.certified_hz,
+                r.baseline.mass_kg.total,
+                100.0 * (o.certified_hz / b.certified_hz - 1.0)
+            ),
+            _ => format!(
+                " ({base}: {:.3} Hz at {:.3} kg.)",
+                r.baseline.objective_hz, r.baseline.mass_kg.total
+            ),
+        }
     ));
+    if interrupted {
+        md.push_str(&format!(
+            "\n**This run was interrupted**: the optimum above is the best design found so far, not a finished \
+             result. Every evaluation is kept in `history.csv`; `kedopt run {} --resume` (with the same `-o` if one \
+             was given) continues from it and ends where an uninterrupted run would.\n",
+            r.provenance.study_file
+        ));
+    }
     md.push_str(&baseline_note_md("study design", &r.baseline_violations));
     if !r.constraints.is_empty() {
         md.push_str("\n## Constraints\n\n");
@@ -880,16 +933,29 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
     md.push_str(&format!(
         "\n{} mass caps, each an optimisation (`{}`) warm-started from the previous cap's optimum, all sharing one evaluation cache: \
          {} model evaluations in {:.1} s. The front is the non-dominated set of the caps' optima.\n\n\
-         At {:.3} kg the front reaches **F = {:.3} Hz**; the study design ({base}) has F = {:.3} Hz at {:.3} kg ({:+.1} %).\n",
+         At {:.3} kg the front reaches grid F = {:.3} Hz{}\n",
         r.runs.len(),
         solver_label(&r.solver),
         r.evaluations,
         r.wall_s,
         c.mass_kg.total,
         c.objective_hz,
-        b.objective_hz,
-        b.mass_kg.total,
-        100.0 * (c.objective_hz / b.objective_hz - 1.0)
+        match (&c.certified, &b.certified) {
+            (Some(oc), Some(bc)) => format!(
+                " and **certified F = {:.3} Hz** over the continuous workspace; the study design ({base}) has grid F {:.3} Hz and certified F {:.3} Hz at {:.3} kg: **{:+.1} %** in certified F.",
+                oc.certified_hz,
+                b.objective_hz,
+                bc.certified_hz,
+                b.mass_kg.total,
+                100.0 * (oc.certified_hz / bc.certified_hz - 1.0)
+            ),
+            _ => format!(
+                "; the study design ({base}) has F = {:.3} Hz at {:.3} kg ({:+.1} %).",
+                b.objective_hz,
+                b.mass_kg.total,
+                100.0 * (c.objective_hz / b.objective_hz - 1.0)
+            ),
+        }
     ));
     md.push_str(&baseline_note_md("study design", &r.baseline_violations));
     let plot = Pareto {
