@@ -49,3 +49,27 @@ fn readme_says_how_to_put_kedopt_on_path() {
         "README: the built binary"
     );
 }
+
+/// Issue 20 item 7: the study schema the README shows is a study `kedopt validate` accepts
+/// (it had `compare_slenderness` equal to `min_slenderness`, which validate refuses).
+#[test]
+fn readme_example_study_validates() {
+    let readme = read("README.md");
+    let start = readme
+        .find("```toml\n[study]")
+        .expect("the README shows a study file");
+    let body = &readme[start + "```toml\n".len()..];
+    let toml = &body[..body.find("```").unwrap()];
+    let dir = std::env::temp_dir().join(format!("kedopt-readme-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("readme.toml");
+    std::fs::write(&f, toml).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_kedopt"))
+        .arg("validate")
+        .arg(&f)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains(": ok (optimise study"), "{err}");
+}

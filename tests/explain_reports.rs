@@ -467,3 +467,34 @@ fn one_gain_in_certified_f_everywhere() {
         headline_pareto(&p)
     );
 }
+
+/// Issue 20 item 6: `ratio_map_f1` on its own colour scale (the four modes' made its range one
+/// flat colour), the f1..f4 panels on one shared scale, and no panel's x label carrying the
+/// long tilt note that ran into the next panel and under the colour bar.
+#[test]
+fn ratio_maps_scale_and_labels() {
+    let r: OptimiseResults = read("optimise");
+    let ratio = render::ratio_map(&r.optimum.map, &r.baseline.map);
+    let (single, panels) = render::ratio_heatmaps(&ratio, "Optimum / study design");
+    let single = single.unwrap();
+    assert_eq!(single.range, None);
+    assert_eq!(panels.len(), 4);
+    let shared = panels[0].range.unwrap();
+    assert!(panels.iter().all(|p| p.range == Some(shared)));
+    let f1 = ratio.points.iter().map(|p| p.frequencies_hz[0]);
+    let (lo, hi) = f1.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+        (a.0.min(v), a.1.max(v))
+    });
+    // f1's own range is a small part of the shared one
+    assert!(
+        (hi - lo) < 0.5 * (shared.1 - shared.0),
+        "{lo}..{hi} in {shared:?}"
+    );
+    for p in &panels {
+        assert!(
+            !p.x_label.contains("tilt") && p.x_label.len() < 40,
+            "{}",
+            p.x_label
+        );
+    }
+}

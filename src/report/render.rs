@@ -204,6 +204,15 @@ pub fn clearance_design_md(
     Ok(md)
 }
 
+/// What the cone's axes mean in degrees, for a figure title ("" for a box in angles).
+fn tilt_note(map: &MapData) -> &'static str {
+    if map.x_label.starts_with("w_x") {
+        " (tilt 15 deg at |w| = 0.26, 30 deg at 0.5)"
+    } else {
+        ""
+    }
+}
+
 /// The heat map of mode `k` (0-based) over the workspace, worst f1 pose marked.
 pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64)>) -> Heatmap {
     let mut markers = Vec::new();
@@ -290,8 +299,10 @@ pub fn map_figures(
             plots::heatmap(&h).map_err(|e| RenderError::plot(&name, e))?,
         );
         names.push(name);
+        // a panel's x label is the axis alone: the tilt note would run into the next panel
         panels.push(Heatmap {
             title: format!("f{}", k + 1),
+            x_label: map.x_label.clone(),
             ..h
         });
     }
@@ -302,7 +313,10 @@ pub fn map_figures(
         plots::heatmap_grid(
             &panels,
             2,
-            &format!("{label}: first four natural frequencies over the workspace"),
+            &format!(
+                "{label}: first four natural frequencies over the workspace{}",
+                tilt_note(map)
+            ),
         )
         .map_err(|e| RenderError::plot(&name, e))?,
     );
@@ -884,28 +898,42 @@ pub fn ratio_map(a: &MapData, b: &MapData) -> MapData {
     }
 }
 
-/// The ratio maps of f1..f4 (`title` says what over what): `ratio_map_f1` and
-/// `ratio_map_f1-f4`, all four on one colour scale.
-fn ratio_figures(out: &mut Vec<Output>, ratio: &MapData, title: &str) -> Result<(), RenderError> {
+/// The ratio maps of f1..f4 (`title` says what over what): `ratio_map_f1` alone on its own
+/// colour scale (on the four modes' its range is one flat colour), and the panels of
+/// `ratio_map_f1-f4`, all four on one scale, each x label the axis alone.
+pub fn ratio_heatmaps(ratio: &MapData, title: &str) -> (Option<Heatmap>, Vec<Heatmap>) {
     let modes = ratio
         .points
         .first()
         .map_or(0, |p| p.frequencies_hz.len().min(4));
     let range = map_range_of(&[ratio], 0..modes);
+    let mut single = None;
     let mut panels = Vec::new();
     for k in 0..modes {
         let mut h = map_heatmap(ratio, k, &format!("{title}: f{} ratio", k + 1), range);
         h.colour_label = "optimum / baseline [-]".into();
         h.markers.clear();
         if k == 0 {
-            push_figure(
-                out,
-                "ratio_map_f1",
-                plots::heatmap(&h).map_err(|e| RenderError::plot("ratio_map_f1", e))?,
-            );
+            single = Some(Heatmap {
+                range: None,
+                ..h.clone()
+            });
         }
         h.title = format!("f{}", k + 1);
+        h.x_label = ratio.x_label.clone();
         panels.push(h);
+    }
+    (single, panels)
+}
+
+fn ratio_figures(out: &mut Vec<Output>, ratio: &MapData, title: &str) -> Result<(), RenderError> {
+    let (single, panels) = ratio_heatmaps(ratio, title);
+    if let Some(h) = single {
+        push_figure(
+            out,
+            "ratio_map_f1",
+            plots::heatmap(&h).map_err(|e| RenderError::plot("ratio_map_f1", e))?,
+        );
     }
     push_figure(
         out,
@@ -913,7 +941,10 @@ fn ratio_figures(out: &mut Vec<Output>, ratio: &MapData, title: &str) -> Result<
         plots::heatmap_grid(
             &panels,
             2,
-            &format!("{title}: ratio of f1..f4, one colour scale"),
+            &format!(
+                "{title}: ratio of f1..f4, one colour scale{}",
+                tilt_note(ratio)
+            ),
         )
         .map_err(|e| RenderError::plot("ratio_map_f1-f4", e))?,
     );
