@@ -268,3 +268,58 @@ fn validate_warns_about_keys_that_do_nothing() {
         }
     }
 }
+
+/// Issue 20 item 13: `kedopt modes REPORT` (or `--design REPORT`) analyses the report's
+/// optimum without 17 `--set`s: its f1 at home is the report's own home f1 of the optimum,
+/// its design that of results.json; the text gives the design in mm.
+#[test]
+fn modes_of_a_report_takes_its_optimum() {
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string("reports/optimise/results.json").unwrap())
+            .unwrap();
+    let home_f1 = r["optimum"]["home_modes"][0]["frequency_hz"]
+        .as_f64()
+        .unwrap();
+    for args in [
+        vec!["modes", "reports/optimise", "--json"],
+        vec![
+            "modes",
+            "studies/optimise.toml",
+            "--design",
+            "reports/optimise/results.json",
+            "--json",
+        ],
+    ] {
+        let out = kedopt().args(&args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let f1 = v["frequencies_hz"][0].as_f64().unwrap();
+        assert!(
+            (f1 - home_f1).abs() < 1e-9 * home_f1,
+            "{args:?}: {f1} vs {home_f1}"
+        );
+        assert_eq!(v["design"]["link.h"], r["design"]["link.h"]);
+        assert_eq!(v["design_from_report"], true);
+    }
+    let out = kedopt()
+        .args(["modes", "reports/optimise"])
+        .output()
+        .unwrap();
+    let t = String::from_utf8_lossy(&out.stdout);
+    let lh = r["design"]["link.h"].as_f64().unwrap() * 1e3;
+    assert!(
+        t.contains("design (the report's optimum) [mm]") && t.contains(&format!("x {lh:.1}")),
+        "{t}"
+    );
+    // a solvers report has no single optimum: refused, saying so
+    let out = kedopt()
+        .args(["modes", "reports/solvers"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("has no optimum"));
+}

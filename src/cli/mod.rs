@@ -34,7 +34,8 @@ pub struct Cli {
 pub enum Command {
     /// Modal table of the study's design at one pose.
     Modes {
-        /// Study file (TOML), e.g. studies/paper.toml.
+        /// Study file (TOML), e.g. studies/paper.toml; or a report folder (or its
+        /// results.json): its study file and its optimum's design.
         study: PathBuf,
         /// theta1 [deg]; theta1 = theta2 = 0 is the home pose.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -45,7 +46,11 @@ pub enum Command {
         /// Elements per segment (default: the study's model.mesh).
         #[arg(long)]
         mesh: Option<usize>,
-        /// Override a design value by its study key, e.g. --set a_arm.w=0.02.
+        /// The design of a report's optimum (a report folder or its results.json: an
+        /// optimise study's optimum, a Pareto study's chosen point) instead of the study's.
+        #[arg(long, value_name = "REPORT")]
+        design: Option<PathBuf>,
+        /// Override a design value by its study key, e.g. --set a_arm.w=0.02 (after --design).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         /// Print one JSON object instead of the table.
@@ -161,9 +166,25 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
             theta1,
             theta2,
             mesh,
+            design,
             set,
             json,
-        } => modes::modes(&Study::load(&study)?, theta1, theta2, mesh, &set, json),
+        } => {
+            // a report in place of the study: its study file, its optimum's design
+            let (study, design) = match modes::report_results(&study) {
+                Some(results) => (modes::study_of_report(&results)?, Some(results)),
+                None => (
+                    study,
+                    design.map(|d| modes::report_results(&d).unwrap_or(d)),
+                ),
+            };
+            let s = Study::load(&study)?;
+            let base = match &design {
+                Some(r) => Some(modes::design_of_report(&s, r)?),
+                None => None,
+            };
+            modes::modes(&s, base, theta1, theta2, mesh, &set, json)
+        }
         Command::Run { study, out, resume } => {
             let s = Study::load(&study)?;
             print_warnings(&s);

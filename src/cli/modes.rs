@@ -2,18 +2,95 @@
 
 use serde_json::json;
 
+use std::path::{Path, PathBuf};
+
 use super::CliError;
 use crate::analysis::{pose_modes, tool_stiffness_dense};
 use crate::kinematics::Pose;
+use crate::mechanism::Design;
 use crate::mechanism::VARIABLES;
 use crate::report::tables::{modal_table_md, stiffness_md};
 use crate::run::describe::describe_pose;
 use crate::run::design::masses;
 use crate::study::Study;
 
+/// The results.json of a report argument: a folder holding one, or a `.json` file; `None`
+/// for anything else (a study file).
+pub fn report_results(p: &Path) -> Option<PathBuf> {
+    if p.is_dir() {
+        Some(p.join("results.json"))
+    } else if p.extension().is_some_and(|e| e == "json") {
+        Some(p.to_path_buf())
+    } else {
+        None
+    }
+}
+
+fn read_results(path: &Path) -> Result<serde_json::Value, CliError> {
+    let s = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Usage(format!("cannot read {}: {e}", path.display())))?;
+    serde_json::from_str(&s)
+        .map_err(|e| CliError::Usage(format!("{}: not a results.json ({e})", path.display())))
+}
+
+/// The study file a report was made from (its provenance), as given when it was run
+/// (relative to the folder kedopt was run in).
+pub fn study_of_report(results: &Path) -> Result<PathBuf, CliError> {
+    let v = read_results(results)?;
+    let f = v
+        .get("provenance")
+        .and_then(|p| p.get("study_file"))
+        .and_then(|f| f.as_str())
+        .ok_or_else(|| {
+            CliError::Usage(format!(
+                "{}: no provenance.study_file to take the study from; give the study file and --design {}",
+                results.display(),
+                results.display()
+            ))
+        })?;
+    let p = PathBuf::from(f);
+    if !p.exists() {
+        return Err(CliError::Usage(format!(
+            "{}: its study file `{f}` is not here (run kedopt from the folder the report was made in, or give the study file and --design)",
+            results.display()
+        )));
+    }
+    Ok(p)
+}
+
+/// The study's design with the values of a report's optimum (an optimise study's optimum, a
+/// Pareto study's chosen point, a paper study's design).
+pub fn design_of_report(study: &Study, results: &Path) -> Result<Design, CliError> {
+    let v = read_results(results)?;
+    let kind = v.get("kind").and_then(|k| k.as_str()).unwrap_or("");
+    if kind == "paper" {
+        return serde_json::from_value(v["design"].clone())
+            .map_err(|e| CliError::Usage(format!("{}: design: {e}", results.display())));
+    }
+    let Some((_, _, values)) = super::check::optimum(&v) else {
+        return Err(CliError::Usage(format!(
+            "{}: a {kind} results.json has no optimum to take the design from (an optimise or pareto report has)",
+            results.display()
+        )));
+    };
+    let mut d = study.design().clone();
+    for (k, x) in values {
+        d.set(&k, x)
+            .map_err(|e| CliError::Usage(format!("{}: {e}", results.display())))?;
+    }
+    Ok(d)
+}
+
 /// Apply `KEY=VALUE` overrides to a copy of the study's design.
 pub fn apply_sets(study: &Study, sets: &[String]) -> Result<crate::mechanism::Design, CliError> {
-    let mut d = study.design().clone();
+    apply_sets_to(study.design().clone(), sets)
+}
+
+/// Apply `KEY=VALUE` overrides to `d`.
+pub fn apply_sets_to(
+    mut d: crate::mechanism::Design,
+    sets: &[String],
+) -> Result<crate::mechanism::Design, CliError> {
     for s in sets {
         let (k, v) = s.split_once('=').ok_or_else(|| {
             CliError::Usage(format!(
@@ -45,13 +122,15 @@ pub fn apply_sets(study: &Study, sets: &[String]) -> Result<crate::mechanism::De
 
 pub fn modes(
     study: &Study,
+    base: Option<Design>,
     theta1: f64,
     theta2: f64,
     mesh: Option<usize>,
     sets: &[String],
     json: bool,
 ) -> Result<(), CliError> {
-    let design = apply_sets(study, sets)?;
+    let from_report = base.is_some();
+    let design = apply_sets_to(base.unwrap_or_else(|| study.design().clone()), sets)?;
     for (name, t) in [("--theta1", theta1), ("--theta2", theta2)] {
         if !(t.is_finite() && t.abs() < crate::kinematics::workspace::TILT_LIMIT_DEG) {
             return Err(CliError::Usage(format!("{name} {t}: the angle must be finite and below {} deg in magnitude (singular pose)", crate::kinematics::workspace::TILT_LIMIT_DEG)));
@@ -88,6 +167,8 @@ pub fn modes(
             "mass_kg": masses,
             "modes": info,
             "stiffness": stiffness,
+            "design": crate::run::design::design_map(&design),
+            "design_from_report": from_report,
         });
         println!("{out}");
     } else {
@@ -95,6 +176,15 @@ pub fn modes(
             "{}: theta1 = {theta1} deg, theta2 = {theta2} deg, mesh {mesh}, {} coordinates",
             study.name(),
             r.assembled.n()
+        );
+        println!(
+            "design ({}) [mm]: {}",
+            if from_report {
+                "the report's optimum"
+            } else {
+                "the study's"
+            },
+            design_mm(&design)
         );
         println!(
             "mass: {:.3} kg total ({:.3} kg beams, {:.3} kg plates)\n",
@@ -105,6 +195,25 @@ pub fn modes(
         print!("{}", stiffness_md(&stiffness, load.offset_m));
     }
     Ok(())
+}
+
+/// The design in millimetres, as a designer reads it: r1, r2, l_ab, then each section group
+/// as w x h.
+pub fn design_mm(d: &Design) -> String {
+    let mm = |k: &str| d.get(k).unwrap_or(f64::NAN) * 1e3;
+    let mut parts = vec![
+        format!("r1 {:.1}", mm("r1")),
+        format!("r2 {:.1}", mm("r2")),
+        format!("l_ab {:.1}", mm("l_ab")),
+    ];
+    for g in crate::mechanism::GROUPS {
+        parts.push(format!(
+            "{g} {:.1} x {:.1}",
+            mm(&format!("{g}.w")),
+            mm(&format!("{g}.h"))
+        ));
+    }
+    parts.join(", ")
 }
 
 /// How far past the workspace's edge a pose may lie and still count as on it [deg]: half a
