@@ -183,3 +183,52 @@ fn small_pareto_sweep_matches_its_baseline() {
     }
     assert_eq!(run["evaluations"], base["evaluations"]);
 }
+
+/// Issue 20 item 1: the gate catches a real regression, not only a hand-edited file. The CI
+/// study run again with a third of its evaluations cut (30 instead of the budget its
+/// trust region converges within, 43 of 60) ends at a worse optimum, as a solver that
+/// converges more slowly would; `kedopt check` against the committed baseline must fail
+/// (exit 3) on F. (`--allow-other-study`: the cut study file has another sha256.)
+#[test]
+fn a_smaller_budget_is_caught_by_the_gate() {
+    let src = std::fs::read_to_string("studies/ci.toml").unwrap();
+    assert!(
+        src.contains("budget = 60\n"),
+        "the CI study's budget changed: update this test"
+    );
+    let dir = tmp("ci-cut");
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = dir.join("ci-cut.toml");
+    std::fs::write(&study, src.replace("budget = 60\n", "budget = 30\n")).unwrap();
+    let out_dir = dir.join("report");
+    run_study(study.to_str().unwrap(), &out_dir);
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string("tests/baselines/ci.json").unwrap()).unwrap();
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    let (f0, f1) = (
+        base["objective_hz"].as_f64().unwrap(),
+        run["objective_hz"].as_f64().unwrap(),
+    );
+    assert!(
+        f1 < f0 * (1.0 - 1e-4),
+        "the cut run is not worse: {f1} vs {f0}"
+    );
+    let out = kedopt()
+        .arg("check")
+        .arg(&out_dir)
+        .args([
+            "--baseline",
+            "tests/baselines/ci.json",
+            "--allow-other-study",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("regression") && err.contains("F [Hz]"),
+        "{err}"
+    );
+}

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::AnalysisError;
 use crate::fe::plan::{AssemblyPlan, PlanWorkspace};
-use crate::fe::statics::{force_at, motion_at, DenseStatics};
+use crate::fe::statics::{force_at, DenseStatics};
 use crate::fe::{Entity, Frame};
 use crate::kinematics::{Configuration, Pose};
 use crate::mechanism::{build, Design, ModelSpec, TOOL_BODY};
@@ -138,7 +138,8 @@ pub fn tool_point(cfg: &Configuration, offset_m: f64) -> (Vector3<f64>, Vector3<
 
 /// The static part of the fast path, on the K the session assembled into `solver`'s envelope
 /// and the plan's `T` in `ws` (both for `frame`): three (four with gravity) load columns in
-/// `rhs`, one Cholesky of K, the response at T.
+/// `rhs`, one LDLt of K and forward substitutions only (`C_T` is the Gram matrix
+/// `J K^-1 J'`), the response at T.
 pub(super) fn tool_response(
     plan: &AssemblyPlan,
     ws: &PlanWorkspace,
@@ -169,19 +170,14 @@ pub(super) fn tool_response(
     if load.gravity {
         plan.consistent_load(frame, ws, [0.0, 0.0, -GRAVITY], &mut rhs[3 * n..])?;
     }
-    solver.solve_static_prepared(rhs)?;
-    let motion = |col: &[f64]| {
-        let mut full = [0.0; 6];
-        for (d, v) in full.iter_mut().enumerate() {
-            *v = plan.t_row(ws, body * 6 + d).map(|(c, x)| x * col[c]).sum();
-        }
-        motion_at(&full, &r)
-    };
-    let mut c = Matrix3::zeros();
-    for k in 0..3 {
-        c.set_column(k, &motion(&rhs[k * n..(k + 1) * n]));
-    }
-    let g = load.gravity.then(|| motion(&rhs[3 * n..]));
+    // G = B' K^-1 B with B = [J', f]: the compliance and the gravity displacement at once
+    let mut gram = [0.0; 16];
+    let gram = &mut gram[..cols * cols];
+    solver.static_gram_prepared(rhs, gram)?;
+    let c = Matrix3::from_fn(|i, j| gram[i * cols + j]);
+    let g = load
+        .gravity
+        .then(|| Vector3::new(gram[3], gram[cols + 3], gram[2 * cols + 3]));
     ToolStiffness::from_compliance(t, w, &c, g)
 }
 

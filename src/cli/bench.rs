@@ -605,7 +605,7 @@ fn markdown(
             );
         }
         s += &format!(
-            "| the stiffness at the tool alone (frame, assembly, one Cholesky of K, 3 load cases{}) [us] | {:.1} | |\n",
+            "| the stiffness at the tool alone (frame, assembly, one LDLt of K, 3 load cases{}) [us] | {:.1} | |\n",
             if st["gravity"].as_bool() == Some(true) { " and self-weight" } else { "" },
             f(&st["nev1"]["us_stiffness_only"]),
         );

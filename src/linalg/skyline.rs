@@ -205,6 +205,19 @@ impl Envelope {
         }
     }
 
+    /// Forward substitution `L z = b` in place for the unit lower factor of
+    /// [`Envelope::ldlt_inertia_rtol`], for a `b` that is zero before row `start`: the rows
+    /// before it stay zero, so the groups that end before `start` are skipped (a load on a few
+    /// coordinates late in the ordering touches only the rows after them).
+    pub fn unit_forward_from(&self, l: &[f64], x: &mut [f64], start: usize) {
+        for (r0, r) in self.group_iter() {
+            if r0 + r <= start {
+                continue;
+            }
+            by_rows!(r, forward_group(self, r0, l, None, x));
+        }
+    }
+
     /// Solve `L D L^T x = b` in place (`l` from [`Envelope::ldlt_inertia_rtol`], `dinv` the
     /// pivots' inverses; negated `dinv` gives `-(L D L^T)^-1 b`).
     pub fn ldlt_solve(&self, l: &[f64], dinv: &[f64], x: &mut [f64]) {

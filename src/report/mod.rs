@@ -12,6 +12,16 @@ pub mod tables;
 
 use crate::results::Provenance;
 
+/// An angle for a table or sentence: one that rounds to zero at two decimals is zero (no
+/// "-0.00 deg").
+pub(crate) fn deg2(v: f64) -> f64 {
+    if v.abs() < 0.005 {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// One output file: name inside the report folder and its bytes.
 pub type Output = (String, Vec<u8>);
 

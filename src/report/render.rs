@@ -123,7 +123,9 @@ pub fn clearance_design_md(
     let pose = |p: &crate::results::PoseAt| {
         format!(
             "theta1 = {:.2} deg, theta2 = {:.2} deg (tilt {:.2} deg)",
-            p.theta1_deg, p.theta2_deg, p.tilt_deg
+            super::deg2(p.theta1_deg),
+            super::deg2(p.theta2_deg),
+            p.tilt_deg
         )
     };
     let ok = c.least.clearance_m >= c.min_clearance_m;

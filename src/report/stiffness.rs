@@ -12,9 +12,12 @@ use crate::results::{MapData, PoseAt, StiffnessReport, StiffnessValues};
 pub type StiffnessDesign<'a> = (&'a str, &'a str, &'a StiffnessReport, &'a MapData);
 
 fn pose_md(p: &PoseAt) -> String {
+    let deg = super::deg2;
     format!(
         "theta1 = {:.2} deg, theta2 = {:.2} deg (tilt {:.1} deg)",
-        p.theta1_deg, p.theta2_deg, p.tilt_deg
+        deg(p.theta1_deg),
+        deg(p.theta2_deg),
+        p.tilt_deg
     )
 }
 
