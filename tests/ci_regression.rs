@@ -185,10 +185,10 @@ fn small_pareto_sweep_matches_its_baseline() {
 }
 
 /// Issue 20 item 1: the gate catches a real regression, not only a hand-edited file. The CI
-/// study run again with a third of its evaluations cut (30 instead of the budget its
-/// trust region converges within, 43 of 60) ends at a worse optimum, as a solver that
-/// converges more slowly would; `kedopt check` against the committed baseline must fail
-/// (exit 3) on F. (`--allow-other-study`: the cut study file has another sha256.)
+/// study run again with 20 evaluations instead of 60 (its trust region converges in 43)
+/// ends about 0.05 % lower, as a solver that converges more slowly would (at 30 it is within
+/// 1e-7: converged in all but the count); `kedopt check` against the committed baseline must
+/// fail (exit 3) on F. (`--allow-other-study`: the cut study file has another sha256.)
 #[test]
 fn a_smaller_budget_is_caught_by_the_gate() {
     let src = std::fs::read_to_string("studies/ci.toml").unwrap();
@@ -199,7 +199,7 @@ fn a_smaller_budget_is_caught_by_the_gate() {
     let dir = tmp("ci-cut");
     std::fs::create_dir_all(&dir).unwrap();
     let study = dir.join("ci-cut.toml");
-    std::fs::write(&study, src.replace("budget = 60\n", "budget = 30\n")).unwrap();
+    std::fs::write(&study, src.replace("budget = 60\n", "budget = 20\n")).unwrap();
     let out_dir = dir.join("report");
     run_study(study.to_str().unwrap(), &out_dir);
     let base: serde_json::Value =
