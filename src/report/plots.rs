@@ -29,7 +29,7 @@ mod raster_fix;
 #[cfg(test)]
 mod tests;
 
-pub use heatmap::{heatmap, heatmap_grid, Heatmap};
+pub use heatmap::{heatmap, heatmap_grid, Heatmap, Polar};
 pub use line::{line_plot, LinePlot, Series, SeriesKind};
 pub use mode_shape::{mode_shape_grid, mode_shape_plot, ModeShape};
 pub use pareto::{pareto_plot, Pareto};

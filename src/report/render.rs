@@ -192,6 +192,7 @@ pub fn clearance_design_md(
                 y,
                 format!("workspace least: {:.2} mm", c.least.clearance_m * 1e3),
             )],
+            polar: None,
         };
         let name = format!("{file}_clearance_map");
         push_figure(
@@ -250,7 +251,20 @@ pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64
         values: map.grid(k),
         range,
         markers,
+        polar: (k == 0).then(|| polar_of(map)).flatten(),
     }
+}
+
+/// The smooth f1 field of a cone map (its fine polar grid), the grid poses as dots.
+fn polar_of(map: &MapData) -> Option<plots::Polar> {
+    let f = map.fine_f1.as_ref()?;
+    Some(plots::Polar {
+        s_max: f.s_max,
+        rings: f.rings,
+        azimuths: f.azimuths,
+        values: f.values.clone(),
+        dots: map.points.iter().map(|p| (p.wx, p.wy)).collect(),
+    })
 }
 
 /// Range of the modes `modes` (0-based) over one or more maps.
@@ -894,8 +908,26 @@ pub fn ratio_map(a: &MapData, b: &MapData) -> MapData {
             }
         })
         .collect();
+    // the fine polar f1 too, point by point, where both have it on one grid
+    let fine_f1 = match (&a.fine_f1, &b.fine_f1) {
+        (Some(fa), Some(fb))
+            if fa.values.len() == fb.values.len() && fa.azimuths == fb.azimuths =>
+        {
+            Some(crate::results::PolarField {
+                values: fa
+                    .values
+                    .iter()
+                    .zip(&fb.values)
+                    .map(|(x, y)| x / y)
+                    .collect(),
+                ..fa.clone()
+            })
+        }
+        _ => None,
+    };
     MapData {
         points,
+        fine_f1,
         ..a.clone()
     }
 }

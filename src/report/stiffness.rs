@@ -138,6 +138,7 @@ pub fn stiffness_section(
                         digits, least.certified_n_per_um
                     ),
                 )],
+                polar: None,
             }
         };
         let panels = [

@@ -80,6 +80,47 @@ pub struct MapData {
     pub x_label: String,
     pub y_label: String,
     pub points: Vec<MapPoint>,
+    /// f1 on a fine polar grid of the cone, for the smooth map a designer reads (paper
+    /// Fig. 9); absent for a box workspace and in results written before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fine_f1: Option<PolarField>,
+}
+
+/// A scalar on a polar grid of the tool-axis disk: the centre, then `rings` rings of
+/// `azimuths` points, ring `i` (1-based) at radius `s_max i / rings` in (w_x, w_y), point `j`
+/// at azimuth `2 pi j / azimuths` from the w_x axis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolarField {
+    /// The rim's radius in (w_x, w_y): sin of the tilt limit.
+    pub s_max: f64,
+    pub rings: usize,
+    pub azimuths: usize,
+    /// The centre's value, then ring by ring (`1 + rings * azimuths` values).
+    pub values: Vec<f64>,
+}
+
+impl PolarField {
+    /// The poses of the grid, in the order of `values`.
+    pub fn points(s_max: f64, rings: usize, azimuths: usize) -> Vec<(f64, f64)> {
+        let mut v = vec![(0.0, 0.0)];
+        for i in 1..=rings {
+            let r = s_max * i as f64 / rings as f64;
+            for j in 0..azimuths {
+                let phi = std::f64::consts::TAU * j as f64 / azimuths as f64;
+                v.push((r * phi.cos(), r * phi.sin()));
+            }
+        }
+        v
+    }
+
+    /// The value at ring `i` (0: the centre, whatever `j`), azimuth `j` (taken mod the count).
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        if i == 0 {
+            self.values[0]
+        } else {
+            self.values[1 + (i - 1) * self.azimuths + j % self.azimuths]
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

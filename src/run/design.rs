@@ -264,12 +264,50 @@ pub fn workspace_map(
             frequencies_hz: f,
         })
         .collect();
+    let fine_f1 = match study.workspace {
+        Workspace::Cone { tilt_max, .. } => Some(fine_polar_f1(design, study, tilt_max, exec)?),
+        _ => None,
+    };
     Ok(MapData {
         x_axis,
         y_axis,
         x_label,
         y_label,
         points,
+        fine_f1,
+    })
+}
+
+/// Rings and azimuths of the fine polar grid the smooth f1 map is drawn from: 1 + 24 x 72
+/// poses (1.25 deg of tilt and 5 deg of azimuth apart at 30 deg; about 0.1 s a design).
+pub const FINE_RINGS: usize = 24;
+pub const FINE_AZIMUTHS: usize = 72;
+
+/// f1 of `design` on the fine polar grid of the cone (for the figure only: the objective and
+/// the certification use the study's grid and the continuous search).
+fn fine_polar_f1(
+    design: &Design,
+    study: &Study,
+    tilt_max: f64,
+    exec: &Executor,
+) -> Result<crate::results::PolarField, AnalysisError> {
+    use crate::results::PolarField;
+    let s_max = tilt_max.sin();
+    let poses: Vec<Pose> = PolarField::points(s_max, FINE_RINGS, FINE_AZIMUTHS)
+        .into_iter()
+        .map(|(wx, wy)| {
+            // inside the disk by construction; the rim at rounding is clamped onto it
+            let r = wx.hypot(wy);
+            let k = if r > s_max { s_max / r } else { 1.0 };
+            Pose::from_axis(wx * k, wy * k).unwrap_or(Pose::HOME)
+        })
+        .collect();
+    let f = workspace_frequencies_on(exec, design, &poses, study.model(), 1)?;
+    Ok(PolarField {
+        s_max,
+        rings: FINE_RINGS,
+        azimuths: FINE_AZIMUTHS,
+        values: f.iter().map(|v| v[0]).collect(),
     })
 }
 

@@ -1,5 +1,6 @@
 //! Scalar fields over the 2-D workspace grid (w_x, w_y).
 
+use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -38,6 +39,84 @@ pub struct Heatmap {
     /// Points to mark on the map (e.g. the worst pose), drawn as white circles
     /// with a boxed text label.
     pub markers: Vec<Marker>,
+    /// A smooth field over a disk drawn instead of the cells (paper Fig. 9): the polar
+    /// sectors coloured, contour lines with their values, the sample points as dots, the rim
+    /// as a circle. The cells still set the axes' extent.
+    pub polar: Option<Polar>,
+}
+
+/// A field on a polar grid of a disk centred at the origin: the centre's value, then `rings`
+/// rings of `azimuths` values, ring `i` (1-based) at radius `s_max i / rings`, point `j` at
+/// azimuth `2 pi j / azimuths`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Polar {
+    pub s_max: f64,
+    pub rings: usize,
+    pub azimuths: usize,
+    pub values: Vec<f64>,
+    /// Sample points drawn as dots (e.g. the optimisation grid's poses).
+    pub dots: Vec<(f64, f64)>,
+}
+
+impl Polar {
+    fn at(&self, i: usize, j: usize) -> f64 {
+        if i == 0 {
+            self.values[0]
+        } else {
+            self.values[1 + (i - 1) * self.azimuths + j % self.azimuths]
+        }
+    }
+    fn xy(&self, r: f64, phi: f64) -> (f64, f64) {
+        (r * phi.cos(), r * phi.sin())
+    }
+    fn radius(&self, i: f64) -> f64 {
+        self.s_max * i / self.rings as f64
+    }
+    fn angle(&self, j: f64) -> f64 {
+        std::f64::consts::TAU * j / self.azimuths as f64
+    }
+    fn valid(&self) -> bool {
+        self.rings > 0
+            && self.azimuths >= 3
+            && self.values.len() == 1 + self.rings * self.azimuths
+            && self.s_max > 0.0
+    }
+
+    /// Contour segments of `level` by marching squares on the (ring, azimuth) grid, the
+    /// centre counted as ring 0 at every azimuth; each segment's ends in (x, y).
+    pub fn contour(&self, level: f64) -> Vec<[(f64, f64); 2]> {
+        let mut out = Vec::new();
+        if !self.valid() {
+            return out;
+        }
+        for i in 0..self.rings {
+            for j in 0..self.azimuths {
+                // corners counter-clockwise in (ring, azimuth): (i, j) (i+1, j) (i+1, j+1) (i, j+1)
+                let c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+                let v = c.map(|(a, b)| self.at(a, b));
+                if v.iter().any(|x| !x.is_finite()) {
+                    continue;
+                }
+                let mut pts = Vec::with_capacity(4);
+                for e in 0..4 {
+                    let (a, b) = (e, (e + 1) % 4);
+                    let (va, vb) = (v[a] - level, v[b] - level);
+                    if (va < 0.0) != (vb < 0.0) {
+                        let t = va / (va - vb);
+                        let (ia, ja) = (c[a].0 as f64, c[a].1 as f64);
+                        let (ib, jb) = (c[b].0 as f64, c[b].1 as f64);
+                        let (ri, rj) = (ia + t * (ib - ia), ja + t * (jb - ja));
+                        pts.push(self.xy(self.radius(ri), self.angle(rj)));
+                    }
+                }
+                // 2 crossings: one segment; 4 (a saddle): pair them in order
+                for pair in pts.chunks_exact(2) {
+                    out.push([pair[0], pair[1]]);
+                }
+            }
+        }
+        out
+    }
 }
 
 /// Renders one heatmap with its colour bar (900 x 650 px).
@@ -117,8 +196,13 @@ fn shared_range(maps: &[Heatmap]) -> Option<(f64, f64)> {
 
 /// Colour scale actually used: the fixed range, or the finite data min/max,
 /// made non-degenerate.
-fn colour_range(m: &Heatmap) -> (f64, f64) {
-    let data = finite_bounds(m.values.iter().flatten().copied());
+pub(super) fn colour_range(m: &Heatmap) -> (f64, f64) {
+    let polar = m
+        .polar
+        .iter()
+        .filter(|p| p.valid())
+        .flat_map(|p| p.values.iter());
+    let data = finite_bounds(m.values.iter().flatten().chain(polar).copied());
     let r = match m.range {
         Some((a, b)) if a.is_finite() && b.is_finite() => Some((a.min(b), a.max(b))),
         _ => data,
@@ -319,7 +403,19 @@ fn paint_panel<DB: DrawingBackend>(
         }
     }
     let has_finite = m.values.iter().flatten().any(|v| v.is_finite());
-    chart.draw_series(cells)?;
+    match m.polar.as_ref().filter(|p| p.valid()) {
+        None => {
+            chart.draw_series(cells)?;
+        }
+        Some(p) => {
+            // outside the disk: the cells' grey; inside, the sectors
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x0, y0), (x1, y1)],
+                OUTSIDE_GREY.filled(),
+            )))?;
+            draw_polar(&mut chart, p, lo, hi)?;
+        }
+    }
     // Frame the plotting area so the map edge reads clearly.
     chart.draw_series(std::iter::once(Rectangle::new(
         [(x0, y0), (x1, y1)],
@@ -379,6 +475,120 @@ fn paint_panel<DB: DrawingBackend>(
         paint_colour_bar(&bar_area, (lo, hi), &m.colour_label, &info)?;
     }
     Ok(plot_span)
+}
+
+/// The polar field's sectors, contour lines with values, dots and rim on `chart`.
+fn draw_polar<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    p: &Polar,
+    lo: f64,
+    hi: f64,
+) -> Result<()> {
+    let colour = |v: f64| {
+        if v.is_finite() {
+            viridis((v - lo) / (hi - lo))
+        } else {
+            INVALID_GREY
+        }
+    };
+    let mut sectors = Vec::with_capacity(p.rings * p.azimuths);
+    for i in 0..p.rings {
+        for j in 0..p.azimuths {
+            let v = [
+                p.at(i, j),
+                p.at(i + 1, j),
+                p.at(i + 1, j + 1),
+                p.at(i, j + 1),
+            ];
+            let mean = v.iter().sum::<f64>() / 4.0;
+            let (r0, r1) = (p.radius(i as f64), p.radius(i as f64 + 1.0));
+            let (a0, a1) = (p.angle(j as f64), p.angle(j as f64 + 1.0));
+            // a sliver of overlap hides the seams between neighbouring polygons
+            let (a0, a1) = (a0 - 0.002, a1 + 0.002);
+            let pts = vec![p.xy(r0, a0), p.xy(r1, a0), p.xy(r1, a1), p.xy(r0, a1)];
+            sectors.push(Polygon::new(pts, colour(mean).filled()));
+        }
+    }
+    chart.draw_series(sectors)?;
+    // contour lines at round values, each labelled once where it is nearest the rim on the right
+    let finite: Vec<f64> = p.values.iter().copied().filter(|v| v.is_finite()).collect();
+    if let Some((vmin, vmax)) = finite_bounds(finite.iter().copied()) {
+        let (levels, decimals) = contour_levels(vmin, vmax, 8);
+        for level in levels {
+            let segs = p.contour(level);
+            if segs.is_empty() {
+                continue;
+            }
+            let ink = RGBColor(255, 255, 255).mix(0.85);
+            chart.draw_series(
+                segs.iter()
+                    .map(|s| PathElement::new(vec![s[0], s[1]], ink.stroke_width(1))),
+            )?;
+            // the label where the line runs about two thirds out, on the right if it can
+            let score = |q: &(f64, f64)| {
+                let r = q.0.hypot(q.1) / p.s_max;
+                (r - 0.65).abs() - 0.2 * (q.0 / p.s_max)
+            };
+            let at = segs
+                .iter()
+                .map(|s| ((s[0].0 + s[1].0) / 2.0, (s[0].1 + s[1].1) / 2.0))
+                .min_by(|a, b| score(a).total_cmp(&score(b)))
+                .unwrap();
+            let label = format!("{level:.decimals$}");
+            let style = text(LEGEND_PX + 1.0).pos(Pos::new(HPos::Center, VPos::Center));
+            // a white halo, then black: readable on every colour of the scale
+            for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at(at) + Text::new(label.clone(), (dx, dy), style.color(&WHITE)),
+                ))?;
+            }
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(at) + Text::new(label, (0, 0), style.color(&BLACK)),
+            ))?;
+        }
+    }
+    chart.draw_series(
+        p.dots
+            .iter()
+            .map(|&d| Circle::new(d, 2, BLACK.mix(0.7).filled())),
+    )?;
+    let rim: Vec<(f64, f64)> = (0..=360)
+        .map(|k| p.xy(p.s_max, (k as f64).to_radians()))
+        .collect();
+    chart.draw_series(std::iter::once(PathElement::new(
+        rim,
+        BLACK.stroke_width(2),
+    )))?;
+    Ok(())
+}
+
+/// About `n` round contour values strictly inside `(lo, hi)`, and the decimals that print
+/// their step exactly (2.5 needs one: "182.5", not "182").
+pub(super) fn contour_levels(lo: f64, hi: f64, n: usize) -> (Vec<f64>, usize) {
+    if !(hi > lo) {
+        return (vec![], 0);
+    }
+    let raw = (hi - lo) / n as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|k| k * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let mut v = Vec::new();
+    let mut k = (lo / step).floor() + 1.0;
+    while k * step < hi {
+        v.push(k * step);
+        k += 1.0;
+    }
+    let mut decimals = 0usize;
+    while decimals < 6
+        && ((step * 10f64.powi(decimals as i32)).round() - step * 10f64.powi(decimals as i32)).abs()
+            > 1e-9
+    {
+        decimals += 1;
+    }
+    (v, decimals)
 }
 
 /// Where a marker's label box goes (top-left corner, width, height), the marker at `p` in the

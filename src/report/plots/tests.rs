@@ -50,6 +50,7 @@ fn disk_map(n: usize, title: &str) -> Heatmap {
         values,
         range: None,
         markers: vec![Marker::new(0.0, 0.0, "worst pose")],
+        polar: None,
     }
 }
 
@@ -709,4 +710,76 @@ fn colour_bar_ticks_have_the_decimals_of_their_step() {
     assert!(labels.iter().all(|l| !l.contains('.')), "{labels:?}");
     assert_eq!(tick_decimals(0.0, 0.7, 8), 1);
     assert_eq!(tick_decimals(0.0, 0.07, 8), 2);
+}
+
+/// Issue 20 item 14, closed form: for the radial field v = r, the contour at level c is the
+/// circle of radius c; marching squares interpolates linearly along the radial edges, which is
+/// exact for v = r, so every segment end lies on it, one segment per azimuth sector.
+#[test]
+fn polar_contour_of_a_radial_field_is_its_circle() {
+    let (s_max, rings, azimuths) = (0.5, 10, 36);
+    let mut values = vec![0.0];
+    for i in 1..=rings {
+        for _ in 0..azimuths {
+            values.push(s_max * i as f64 / rings as f64);
+        }
+    }
+    let p = super::Polar {
+        s_max,
+        rings,
+        azimuths,
+        values,
+        dots: vec![],
+    };
+    for c in [0.07, 0.26, 0.43] {
+        let segs = p.contour(c);
+        assert_eq!(segs.len(), azimuths, "level {c}");
+        for s in &segs {
+            for q in s {
+                assert!((q.0.hypot(q.1) - c).abs() < 1e-12, "level {c}: {q:?}");
+            }
+        }
+    }
+    assert!(p.contour(0.6).is_empty(), "above every value: no line");
+}
+
+/// A polar map renders (PNG and SVG), and its colour scale covers the fine field, not only
+/// the cells (a fine field reaches below the grid's least value on the rim).
+#[test]
+fn polar_map_renders() {
+    let mut m = disk_map(9, "polar");
+    let lo = m
+        .values
+        .iter()
+        .flatten()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let mut values = vec![lo + 1.0];
+    for i in 1..=8 {
+        for j in 0..24 {
+            values.push(lo + 1.0 + i as f64 * 0.5 + (j as f64 * 0.3).sin());
+        }
+    }
+    values[30] = lo - 5.0;
+    m.polar = Some(super::Polar {
+        s_max: 0.5,
+        rings: 8,
+        azimuths: 24,
+        values,
+        dots: vec![(0.0, 0.0), (0.25, 0.0)],
+    });
+    let (clo, _) = super::heatmap::colour_range(&m);
+    assert_eq!(clo, lo - 5.0);
+    let fig = super::heatmap(&m).unwrap();
+    assert!(!fig.png.is_empty() && fig.svg.contains("<svg"));
+}
+
+/// Contour values are round and printed as exactly as their step needs.
+#[test]
+fn contour_levels_print_their_step() {
+    let (v, d) = super::heatmap::contour_levels(181.6, 201.4, 8);
+    assert_eq!(d, 1, "{v:?}");
+    assert_eq!(v.first().copied(), Some(182.5));
+    let (v, d) = super::heatmap::contour_levels(80.9, 89.4, 8);
+    assert_eq!((v[0], d), (82.0, 0), "step 2 over 80.9..89.4");
 }
