@@ -292,7 +292,7 @@ fn item11_mode_shapes_name_components_and_state_their_scale() {
     assert!(s.undeformed != s.deformed);
     let title = render::shape_title(&s);
     assert!(
-        title.contains(&format!("displacements drawn x {:.3}", s.scale)),
+        title.contains(&format!("mass-normalised mode x {:.3}", s.scale)),
         "{title}"
     );
 }
@@ -497,4 +497,34 @@ fn ratio_maps_scale_and_labels() {
             p.x_label
         );
     }
+}
+
+/// Issue 20 item 15: mode shapes carry each member's section (so a view draws it as deep as it
+/// is) and state the scale physically. Closed form from Table 1 (MODEL.md): link 1's lower
+/// segment (the 16th beam: 7 of A, 8 of B before it) runs along z, its 19 mm width along y and
+/// its 26 mm height along x, so its half-extents are (13, 9.5, 0) mm; the largest displacement
+/// is drawn as 12 % of the frame's size, and the row title says so.
+#[test]
+fn mode_shapes_carry_sections_and_a_physical_scale() {
+    use kedopt::exec::Executor;
+    use kedopt::run::design::modal_summary;
+    use kedopt::study::Study;
+    let study =
+        Study::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/paper.toml"))
+            .unwrap();
+    let s = modal_summary(study.design(), &study, 4, &Executor::sequential()).unwrap();
+    let shape = &s.shapes[0];
+    assert_eq!(shape.half_extents.len(), shape.undeformed.len());
+    let h = shape.half_extents[15];
+    for (got, want) in h.iter().zip([0.013, 0.0095, 0.0]) {
+        assert!((got - want).abs() < 1e-12, "{h:?}");
+    }
+    // the sub-plates' lines (after the beams) have no section
+    assert_eq!(*shape.half_extents.last().unwrap(), [0.0; 3]);
+    assert_eq!(shape.fraction, 0.12);
+    let title = render::shape_title(shape);
+    assert!(
+        title.contains("largest displacement drawn as 12 % of the frame's size"),
+        "{title}"
+    );
 }

@@ -349,6 +349,7 @@ pub fn shape_figure(shapes: &[ShapeData], title: &str) -> Result<Figure, RenderE
             deformed: s.deformed.clone(),
             points: vec![],
             labels: s.labels.clone(),
+            half_extents: s.half_extents.clone(),
         })
         .collect();
     plots::mode_shape_grid(&modes, title).map_err(|e| RenderError::plot("mode shapes", e))
@@ -361,10 +362,19 @@ pub fn shape_title(s: &ShapeData) -> String {
     } else {
         format!("{:.3}", s.scale)
     };
-    format!(
-        "{}; displacements drawn x {k} (mass-normalised mode)",
-        s.title
-    )
+    if s.fraction > 0.0 {
+        // the scale in words a designer reads: how big the largest displacement is drawn
+        format!(
+            "{}; largest displacement drawn as {:.0} % of the frame's size (mass-normalised mode x {k})",
+            s.title,
+            100.0 * s.fraction
+        )
+    } else {
+        format!(
+            "{}; displacements drawn x {k} (mass-normalised mode)",
+            s.title
+        )
+    }
 }
 
 /// Tilt of the tool axis from z [deg] at the axis projections `(w_x, w_y)`.

@@ -182,6 +182,14 @@ pub struct ShapeData {
     /// bodies' centre); empty in results.json files written before.
     #[serde(default)]
     pub labels: Vec<([f64; 3], String)>,
+    /// Each undeformed segment's section half-extents along global x, y, z [m] (zero for
+    /// the rigid sub-plates' lines), so a view draws a member as deep as it is; empty in
+    /// results.json files written before.
+    #[serde(default)]
+    pub half_extents: Vec<[f64; 3]>,
+    /// The largest displacement drawn, as a fraction of the frame's size (0: not stored).
+    #[serde(default)]
+    pub fraction: f64,
 }
 
 /// One design analysed for the report: objective, masses, home modes, workspace map, shapes.

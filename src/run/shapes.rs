@@ -85,11 +85,27 @@ pub fn mode_segments(
             },
         ));
     }
+    // a beam's box around its axis: half its width along the width direction, half its
+    // height along the third axis, as extents along x, y, z; the plates' lines have none
+    let mut half_extents: Vec<[f64; 3]> = frame
+        .beams
+        .iter()
+        .map(|b| {
+            let (p1, p2) = (frame.nodes[b.n1], frame.nodes[b.n2]);
+            let e1 = (p2 - p1).normalize();
+            let e2 = (b.width_dir - e1 * e1.dot(&b.width_dir)).normalize();
+            let e3 = e1.cross(&e2);
+            [0, 1, 2].map(|d| (e2[d].abs() * b.section.w + e3[d].abs() * b.section.h) / 2.0)
+        })
+        .collect();
+    half_extents.resize(pairs.len(), [0.0; 3]);
     ShapeData {
         labels,
         title,
         undeformed: pairs.iter().map(|&(a, b)| [at(a), at(b)]).collect(),
         deformed: pairs.iter().map(|&(a, b)| [disp(a), disp(b)]).collect(),
         scale,
+        half_extents,
+        fraction,
     }
 }

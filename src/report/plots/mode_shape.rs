@@ -25,6 +25,10 @@ pub struct ModeShape {
     /// Component names at undeformed positions (e.g. "component A" at its centroid), written
     /// beside the frame in every view.
     pub labels: Vec<([f64; 3], String)>,
+    /// Half-extents along x, y, z of each undeformed segment's section (parallel to
+    /// `undeformed`; empty or zero: drawn as a line): the undeformed members are drawn as
+    /// light bands as deep as their sections in each view.
+    pub half_extents: Vec<[f64; 3]>,
 }
 
 /// Renders one mode: title, then front (x-z), side (y-z) and top (x-y) views
@@ -57,7 +61,10 @@ const Y_AREA: u32 = 66;
 const X_AREA: u32 = 48;
 const MARGIN: u32 = 10;
 
-const UNDEFORMED: RGBColor = RGBColor(165, 165, 165);
+/// The undeformed members' bands (their section depth in the view).
+const SECTION: RGBColor = RGBColor(214, 214, 214);
+/// The undeformed members' axes, drawn over the mode.
+const UNDEFORMED_AXIS: RGBColor = RGBColor(90, 90, 90);
 const DEFORMED: RGBColor = RGBColor(0xd6, 0x27, 0x28);
 const POINT: RGBColor = RGBColor(30, 30, 30);
 const LABEL: RGBColor = RGBColor(40, 70, 140);
@@ -237,14 +244,54 @@ fn paint_row<DB: DrawingBackend>(
             .draw()?;
         let proj = |p: &[f64; 3]| (p[u], p[v]);
         let ok = |s: &&[[f64; 3]; 2]| s.iter().flatten().all(|c| c.is_finite());
-        chart.draw_series(m.undeformed.iter().filter(ok).map(|s| {
-            PathElement::new(vec![proj(&s[0]), proj(&s[1])], UNDEFORMED.stroke_width(2))
-        }))?;
+        // the undeformed members as bands of their section depth in this view
+        let bands = m.undeformed.iter().enumerate().filter_map(|(k, s)| {
+            let h = m.half_extents.get(k)?;
+            let (a, b) = (proj(&s[0]), proj(&s[1]));
+            let (du, dv) = (b.0 - a.0, b.1 - a.1);
+            let len = du.hypot(dv);
+            // seen end-on: the section itself
+            let (nu, nv) = if len > 1e-12 {
+                (-dv / len, du / len)
+            } else {
+                (1.0, 0.0)
+            };
+            let half = nu.abs() * h[u] + nv.abs() * h[v];
+            if !(half > 0.0) || !s.iter().flatten().all(|c| c.is_finite()) {
+                return None;
+            }
+            let (ou, ov) = (nu * half, nv * half);
+            let pts = if len > 1e-12 {
+                vec![
+                    (a.0 + ou, a.1 + ov),
+                    (b.0 + ou, b.1 + ov),
+                    (b.0 - ou, b.1 - ov),
+                    (a.0 - ou, a.1 - ov),
+                ]
+            } else {
+                vec![
+                    (a.0 - h[u], a.1 - h[v]),
+                    (a.0 + h[u], a.1 - h[v]),
+                    (a.0 + h[u], a.1 + h[v]),
+                    (a.0 - h[u], a.1 + h[v]),
+                ]
+            };
+            Some(Polygon::new(pts, SECTION.filled()))
+        });
+        chart.draw_series(bands)?;
         chart.draw_series(
             m.deformed.iter().filter(ok).map(|s| {
                 PathElement::new(vec![proj(&s[0]), proj(&s[1])], DEFORMED.stroke_width(3))
             }),
         )?;
+        // the undeformed axes on top, dashed-looking thin dark grey: visible where the mode
+        // runs over them
+        chart.draw_series(m.undeformed.iter().filter(ok).map(|s| {
+            PathElement::new(
+                vec![proj(&s[0]), proj(&s[1])],
+                UNDEFORMED_AXIS.stroke_width(1),
+            )
+        }))?;
         chart.draw_series(
             m.points
                 .iter()
@@ -301,10 +348,10 @@ fn paint_row<DB: DrawingBackend>(
 fn paint_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, m: &ModeShape) -> Result<()> {
     let style = text(LEGEND_PX + 1.0).pos(Pos::new(HPos::Left, VPos::Center));
     let mut items: Vec<(u8, &str)> = vec![
-        (0, "undeformed frame"),
+        (0, "undeformed frame (members as deep as their sections)"),
         (
             1,
-            "mode shape (deformed frame, displacements scaled as the row title says)",
+            "mode shape (the largest displacement drawn as the row title says)",
         ),
     ];
     if !m.points.is_empty() {
@@ -326,10 +373,16 @@ fn paint_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, m: &ModeShape
     let y = h as i32 / 2;
     for ((kind, s), iw) in items.iter().zip(items_w) {
         match kind {
-            0 => area.draw(&PathElement::new(
-                vec![(x, y), (x + 30, y)],
-                UNDEFORMED.stroke_width(2),
-            ))?,
+            0 => {
+                area.draw(&Rectangle::new(
+                    [(x, y - 5), (x + 30, y + 5)],
+                    SECTION.filled(),
+                ))?;
+                area.draw(&PathElement::new(
+                    vec![(x, y), (x + 30, y)],
+                    UNDEFORMED_AXIS.stroke_width(1),
+                ))?
+            }
             1 => area.draw(&PathElement::new(
                 vec![(x, y), (x + 30, y)],
                 DEFORMED.stroke_width(3),

@@ -367,6 +367,7 @@ fn mode(title: &str) -> ModeShape {
         deformed: frame(0.03),
         points: vec![[0.0, 0.0, 0.0], [0.3, 0.0, 0.2]],
         labels: vec![([0.0, 0.0, 0.0], "component A".into())],
+        half_extents: vec![[0.01, 0.02, 0.0]; frame(0.0).len()],
     }
 }
 
@@ -400,6 +401,8 @@ fn mode_shape_degenerate() {
         undeformed: vec![[[f64::NAN, 0.0, 0.0], [1.0, 1.0, 1.0]]],
         deformed: vec![[[1.0, 1.0, 1.0], [1.0, 1.0, 1.0]]],
         labels: vec![],
+        // a segment seen end-on and one with a NaN end: no band, no panic
+        half_extents: vec![[0.1, 0.1, 0.1]],
     };
     check(&mode_shape_plot(&m).unwrap(), (1350, 570), "point");
     // Planar frame (zero extent in y).
