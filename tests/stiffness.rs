@@ -373,3 +373,43 @@ fn certified_least_stiffness_matches_a_65_by_65_polar_grid() {
         }
     }
 }
+
+/// Issue 20 item 14 (self-consistency, labelled as such): the fine polar fields the smooth
+/// maps are drawn from hold f1..f4 and both stiffnesses on 1 + 24 x 72 poses, and their
+/// centre is the home pose: equal to the map's home values and the home stiffness.
+#[test]
+fn fine_polar_fields_start_at_home() {
+    use kedopt::exec::Executor;
+    use kedopt::run::design::{modal_summary, stiffness_report};
+    use kedopt::study::Study;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/paper.toml");
+    let study = Study::load(&path).unwrap();
+    let exec = Executor::plain();
+    let map = modal_summary(study.design(), &study, 4, &exec).unwrap().map;
+    assert_eq!(map.fine_hz.len(), 4);
+    let home = map
+        .points
+        .iter()
+        .find(|p| p.wx == 0.0 && p.wy == 0.0)
+        .unwrap();
+    for (k, f) in map.fine_hz.iter().enumerate() {
+        assert_eq!(f.values.len(), 1 + 24 * 72);
+        assert!(
+            rel(f.values[0], home.frequencies_hz[k]) < 1e-9,
+            "f{}",
+            k + 1
+        );
+    }
+    let s = stiffness_report(study.design(), &study, &map, &exec).unwrap();
+    assert_eq!(s.fine.len(), 2);
+    assert!(rel(s.fine[0].values[0], s.home.k_n_per_um.lateral_min) < 1e-12);
+    assert!(rel(s.fine[1].values[0], s.home.k_n_per_um.axial) < 1e-12);
+    // the fine grid reaches the rim: its least lateral stiffness is no lower than the
+    // certified one by more than the search's tolerance
+    let least = s.fine[0]
+        .values
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert!(least >= s.lateral_min.certified_n_per_um * (1.0 - 5e-4));
+}

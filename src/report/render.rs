@@ -251,32 +251,40 @@ pub fn map_heatmap(map: &MapData, k: usize, title: &str, range: Option<(f64, f64
         values: map.grid(k),
         range,
         markers,
-        polar: (k == 0).then(|| polar_of(map)).flatten(),
+        polar: map.fine_hz.get(k).map(|f| polar_of(f, map)),
     }
 }
 
-/// The smooth f1 field of a cone map (its fine polar grid), the grid poses as dots.
-fn polar_of(map: &MapData) -> Option<plots::Polar> {
-    let f = map.fine_f1.as_ref()?;
-    Some(plots::Polar {
+/// A smooth field on a cone map's fine polar grid, the map's grid poses as dots.
+pub(crate) fn polar_of(f: &crate::results::PolarField, map: &MapData) -> plots::Polar {
+    plots::Polar {
         s_max: f.s_max,
         rings: f.rings,
         azimuths: f.azimuths,
         values: f.values.clone(),
         dots: map.points.iter().map(|p| (p.wx, p.wy)).collect(),
-    })
+    }
 }
 
 /// Range of the modes `modes` (0-based) over one or more maps.
 pub fn map_range_of(maps: &[&MapData], modes: std::ops::Range<usize>) -> Option<(f64, f64)> {
     super::plots::finite_bounds(maps.iter().flat_map(|m| {
-        m.points.iter().flat_map(|p| {
-            p.frequencies_hz
-                .get(modes.clone())
-                .unwrap_or(&[])
-                .iter()
-                .copied()
-        })
+        let fine = m
+            .fine_hz
+            .get(modes.clone())
+            .unwrap_or(&[])
+            .iter()
+            .flat_map(|f| f.values.iter().copied());
+        m.points
+            .iter()
+            .flat_map(|p| {
+                p.frequencies_hz
+                    .get(modes.clone())
+                    .unwrap_or(&[])
+                    .iter()
+                    .copied()
+            })
+            .chain(fine)
     }))
 }
 
@@ -918,26 +926,28 @@ pub fn ratio_map(a: &MapData, b: &MapData) -> MapData {
             }
         })
         .collect();
-    // the fine polar f1 too, point by point, where both have it on one grid
-    let fine_f1 = match (&a.fine_f1, &b.fine_f1) {
-        (Some(fa), Some(fb))
-            if fa.values.len() == fb.values.len() && fa.azimuths == fb.azimuths =>
-        {
-            Some(crate::results::PolarField {
-                values: fa
-                    .values
-                    .iter()
-                    .zip(&fb.values)
-                    .map(|(x, y)| x / y)
-                    .collect(),
-                ..fa.clone()
+    // the fine polar fields too, point by point, where both have them on one grid
+    let fine_hz = a
+        .fine_hz
+        .iter()
+        .zip(&b.fine_hz)
+        .map_while(|(fa, fb)| {
+            (fa.values.len() == fb.values.len() && fa.azimuths == fb.azimuths).then(|| {
+                crate::results::PolarField {
+                    values: fa
+                        .values
+                        .iter()
+                        .zip(&fb.values)
+                        .map(|(x, y)| x / y)
+                        .collect(),
+                    ..fa.clone()
+                }
             })
-        }
-        _ => None,
-    };
+        })
+        .collect();
     MapData {
         points,
-        fine_f1,
+        fine_hz,
         ..a.clone()
     }
 }

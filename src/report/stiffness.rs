@@ -91,20 +91,25 @@ pub fn stiffness_section(
         }
     }
     // one colour scale per quantity over every design, so their maps compare
-    let range = |pick: fn(&StiffnessValues) -> f64| {
-        plots::finite_bounds(
-            designs
-                .iter()
-                .flat_map(|(_, _, s, _)| s.map.iter().map(pick)),
-        )
+    // (the fine fields too: they reach the rim, where the least values are)
+    let range = |pick: fn(&StiffnessValues) -> f64, fine: usize| {
+        plots::finite_bounds(designs.iter().flat_map(|(_, _, s, _)| {
+            s.map.iter().map(pick).chain(
+                s.fine
+                    .get(fine)
+                    .into_iter()
+                    .flat_map(|f| f.values.iter().copied()),
+            )
+        }))
     };
-    let lat = range(|k| k.lateral_min);
-    let ax = range(|k| k.axial);
+    let lat = range(|k| k.lateral_min, 0);
+    let ax = range(|k| k.axial, 1);
     for (title, file, s, map) in designs {
         if s.map.len() != map.points.len() || map.points.is_empty() {
             continue;
         }
         let panel = |pick: fn(&StiffnessValues) -> f64,
+                     fine: usize,
                      name: &str,
                      least: &crate::results::CertifiedStiffness,
                      r: Option<(f64, f64)>,
@@ -138,18 +143,19 @@ pub fn stiffness_section(
                         digits, least.certified_n_per_um
                     ),
                 )],
-                polar: None,
+                polar: s.fine.get(fine).map(|f| super::render::polar_of(f, map)),
             }
         };
         let panels = [
             panel(
                 |k| k.lateral_min,
+                0,
                 "least lateral stiffness",
                 &s.lateral_min,
                 lat,
                 3,
             ),
-            panel(|k| k.axial, "axial stiffness", &s.axial_min, ax, 1),
+            panel(|k| k.axial, 1, "axial stiffness", &s.axial_min, ax, 1),
         ];
         let name = format!("{file}_stiffness_map");
         push_figure(

@@ -80,10 +80,11 @@ pub struct MapData {
     pub x_label: String,
     pub y_label: String,
     pub points: Vec<MapPoint>,
-    /// f1 on a fine polar grid of the cone, for the smooth map a designer reads (paper
-    /// Fig. 9); absent for a box workspace and in results written before.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fine_f1: Option<PolarField>,
+    /// f1, f2, ... (as many as the map has) on a fine polar grid of the cone, for the smooth
+    /// maps a designer reads (paper Fig. 9); empty for a box workspace and in results
+    /// written before.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fine_hz: Vec<PolarField>,
 }
 
 /// A scalar on a polar grid of the tool-axis disk: the centre, then `rings` rings of

@@ -21,6 +21,10 @@ pub struct StiffnessReport {
     pub lateral_min: CertifiedStiffness,
     /// The least stiffness along the tool axis over the workspace.
     pub axial_min: CertifiedStiffness,
+    /// The least lateral and the axial stiffness [N/um] on the fine polar grid of a cone
+    /// (the smooth maps); empty for a box workspace.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fine: Vec<super::PolarField>,
 }
 
 /// The least of one stiffness over the study's grid and over the continuous workspace (the

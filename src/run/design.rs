@@ -111,6 +111,19 @@ pub fn stiffness_report(
     };
     let lateral_min = certify(|k| k.lateral_min)?;
     let axial_min = certify(|k| k.axial)?;
+    let fine = match study.workspace {
+        Workspace::Cone { tilt_max, .. } => {
+            let s = model_stiffness_on(exec, &fast, &fine_polar_poses(tilt_max), &load)?;
+            let field = |pick: fn(&StiffnessValues) -> f64| crate::results::PolarField {
+                s_max: tilt_max.sin(),
+                rings: FINE_RINGS,
+                azimuths: FINE_AZIMUTHS,
+                values: s.iter().map(|x| pick(&x.k_n_per_um)).collect(),
+            };
+            vec![field(|k| k.lateral_min), field(|k| k.axial)]
+        }
+        _ => Vec::new(),
+    };
     Ok(crate::results::StiffnessReport {
         tool_offset_m: load.offset_m,
         model: super::certify::model_label(study.model()),
@@ -118,6 +131,7 @@ pub fn stiffness_report(
         map: grid,
         lateral_min,
         axial_min,
+        fine,
     })
 }
 
@@ -264,9 +278,9 @@ pub fn workspace_map(
             frequencies_hz: f,
         })
         .collect();
-    let fine_f1 = match study.workspace {
-        Workspace::Cone { tilt_max, .. } => Some(fine_polar_f1(design, study, tilt_max, exec)?),
-        _ => None,
+    let fine_hz = match study.workspace {
+        Workspace::Cone { tilt_max, .. } => fine_polar_hz(design, study, tilt_max, nev, exec)?,
+        _ => Vec::new(),
     };
     Ok(MapData {
         x_axis,
@@ -274,26 +288,19 @@ pub fn workspace_map(
         x_label,
         y_label,
         points,
-        fine_f1,
+        fine_hz,
     })
 }
 
-/// Rings and azimuths of the fine polar grid the smooth f1 map is drawn from: 1 + 24 x 72
+/// Rings and azimuths of the fine polar grid the smooth maps are drawn from: 1 + 24 x 72
 /// poses (1.25 deg of tilt and 5 deg of azimuth apart at 30 deg; about 0.1 s a design).
 pub const FINE_RINGS: usize = 24;
 pub const FINE_AZIMUTHS: usize = 72;
 
-/// f1 of `design` on the fine polar grid of the cone (for the figure only: the objective and
-/// the certification use the study's grid and the continuous search).
-fn fine_polar_f1(
-    design: &Design,
-    study: &Study,
-    tilt_max: f64,
-    exec: &Executor,
-) -> Result<crate::results::PolarField, AnalysisError> {
-    use crate::results::PolarField;
+/// The fine polar grid of the cone as poses, in [`crate::results::PolarField`]'s order.
+pub fn fine_polar_poses(tilt_max: f64) -> Vec<Pose> {
     let s_max = tilt_max.sin();
-    let poses: Vec<Pose> = PolarField::points(s_max, FINE_RINGS, FINE_AZIMUTHS)
+    crate::results::PolarField::points(s_max, FINE_RINGS, FINE_AZIMUTHS)
         .into_iter()
         .map(|(wx, wy)| {
             // inside the disk by construction; the rim at rounding is clamped onto it
@@ -301,14 +308,28 @@ fn fine_polar_f1(
             let k = if r > s_max { s_max / r } else { 1.0 };
             Pose::from_axis(wx * k, wy * k).unwrap_or(Pose::HOME)
         })
-        .collect();
-    let f = workspace_frequencies_on(exec, design, &poses, study.model(), 1)?;
-    Ok(PolarField {
-        s_max,
-        rings: FINE_RINGS,
-        azimuths: FINE_AZIMUTHS,
-        values: f.iter().map(|v| v[0]).collect(),
-    })
+        .collect()
+}
+
+/// f1..f`nev` of `design` on the fine polar grid of the cone (for the figures only: the
+/// objective and the certification use the study's grid and the continuous search).
+fn fine_polar_hz(
+    design: &Design,
+    study: &Study,
+    tilt_max: f64,
+    nev: usize,
+    exec: &Executor,
+) -> Result<Vec<crate::results::PolarField>, AnalysisError> {
+    let poses = fine_polar_poses(tilt_max);
+    let f = workspace_frequencies_on(exec, design, &poses, study.model(), nev)?;
+    Ok((0..nev)
+        .map(|k| crate::results::PolarField {
+            s_max: tilt_max.sin(),
+            rings: FINE_RINGS,
+            azimuths: FINE_AZIMUTHS,
+            values: f.iter().map(|v| v[k]).collect(),
+        })
+        .collect())
 }
 
 /// One design analysed for an optimisation report: home modes, shapes, and the map of f1..f4
