@@ -178,7 +178,7 @@ fn item10_optimise_report_says_its_summary_once_and_lists_bounds_and_shapes() {
     assert_eq!(md.matches("iterations").count(), 1, "{md}");
     assert!(!md.contains("QP failures"), "{md}");
     assert!(md.contains("## Variables at a bound"), "{md}");
-    assert!(md.contains("`l_ab` = 0.11725 (its lower bound)"), "{md}");
+    assert!(md.contains("`l_ab` = 117.25 mm (its lower bound)"), "{md}");
     assert!(
         md.contains("![optimum mode shapes](optimum_mode_shapes.png)"),
         "{md}"
@@ -527,4 +527,19 @@ fn mode_shapes_carry_sections_and_a_physical_scale() {
         title.contains("largest displacement drawn as 12 % of the frame's size"),
         "{title}"
     );
+}
+
+/// Issue 20 item 13: the report's design table is in millimetres (results.json stays SI): the
+/// optimum's `link.h` row shows its SI value times 1000.
+#[test]
+fn design_table_in_millimetres() {
+    let r: OptimiseResults = read("optimise");
+    let md = file(&render::optimise(&r).unwrap(), "report.md");
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| `link.h` [mm]"))
+        .unwrap_or_else(|| panic!("no link.h row in mm:\n{md}"));
+    let v = r.optimum.design["link.h"];
+    assert!(row.contains(&format!("| {:.2} |", v * 1e3)), "{row} vs {v}");
+    assert!(!md.contains("` [m] |"), "a design row still in m");
 }

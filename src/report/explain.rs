@@ -14,11 +14,17 @@ pub const AT_BOUND_RTOL: f64 = 1e-6;
 /// optimum's column name). A broken constraint's slack reads "broken", an active one's
 /// "active".
 pub fn constraints_md(rows: &[ConstraintRow], optimum: &str) -> String {
-    let num = |r: &ConstraintRow, v: f64| {
-        if r.unit == "kg" {
-            format!("{v:.3}")
+    // lengths in mm, as a designer reads them (results.json keeps SI)
+    let num = |r: &ConstraintRow, v: f64| match r.unit.as_str() {
+        "kg" => format!("{v:.3}"),
+        "m" => format!("{:.2}", v * 1e3),
+        _ => format!("{v:.5}"),
+    };
+    let unit = |r: &ConstraintRow| {
+        if r.unit == "m" {
+            "mm".to_string()
         } else {
-            format!("{v:.5}")
+            r.unit.clone()
         }
     };
     let slack = |r: &ConstraintRow, s: f64, value: f64| {
@@ -37,7 +43,7 @@ pub fn constraints_md(rows: &[ConstraintRow], optimum: &str) -> String {
         .map(|r| {
             vec![
                 format!("{} ({})", r.name, r.kind),
-                format!("`{}` [{}]", r.expression, r.unit),
+                format!("`{}` [{}]", r.expression, unit(r)),
                 format!("{} {}", if r.strict { "<" } else { "<=" }, num(r, r.upper)),
                 num(r, r.baseline_value),
                 slack(r, r.baseline_slack, r.baseline_value),
@@ -93,7 +99,7 @@ pub fn at_bounds_md(vars: &[VariableRow], what: &str) -> String {
     }
     let list: Vec<String> = hits
         .iter()
-        .map(|(n, side, v)| format!("`{n}` = {v:.5} (its {side} bound)"))
+        .map(|(n, side, v)| format!("`{n}` = {:.2} mm (its {side} bound)", v * 1e3))
         .collect();
     format!(
         "{} of {} free variables of {what} ended at a bound: {}. A wider bound there may buy more F.\n",
@@ -282,7 +288,7 @@ mod tests {
         );
         let md = at_bounds_md(&v, "the optimum");
         assert!(md.starts_with("2 of 3 free variables"), "{md}");
-        assert!(md.contains("`l_ab` = 0.11725 (its lower bound)"), "{md}");
+        assert!(md.contains("`l_ab` = 117.25 mm (its lower bound)"), "{md}");
     }
 
     /// The optimise report once printed "(281 iterations, 0 failed QP steps) ... 1 run(s);

@@ -24,14 +24,14 @@ pub fn slenderness_md(rows: &[SlendernessRow]) -> String {
         .map(|r| {
             vec![
                 format!("`{}`", r.group),
-                format!("{:.4}", r.span_m),
-                format!("{:.4}", r.depth_m),
+                format!("{:.1}", r.span_m * 1e3),
+                format!("{:.1}", r.depth_m * 1e3),
                 slenderness_cell(r),
             ]
         })
         .collect();
     let mut s = md_table(
-        &["group", "span [m]", "larger side [m]", "span / side"],
+        &["group", "span [mm]", "larger side [mm]", "span / side"],
         &table,
     );
     s.push_str("\nSpan: the segment length, node to node.\n");

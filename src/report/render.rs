@@ -530,14 +530,15 @@ pub fn comparison_md(r: &OptimiseResults) -> String {
     for (k, bv) in &b.design {
         let ov = o.design[k];
         let free = r.variables.iter().find(|v| &v.name == k);
+        // a designer reads sizes in mm (results.json keeps SI)
         let bounds = free
-            .map(|v| format!("[{}, {}]", v.lower, v.upper))
+            .map(|v| format!("[{:.2}, {:.2}]", v.lower * 1e3, v.upper * 1e3))
             .unwrap_or_else(|| "fixed".into());
         rows.push(vec![
-            format!("`{k}` [m]"),
+            format!("`{k}` [mm]"),
             bounds,
-            format!("{bv:.5}"),
-            format!("{ov:.5}"),
+            format!("{:.2}", bv * 1e3),
+            format!("{:.2}", ov * 1e3),
             format!("{:+.1} %", 100.0 * (ov / bv - 1.0)),
         ]);
     }
