@@ -3,6 +3,8 @@
 //! properties of the tool-point compliance (symmetry, positive definiteness, fast path equal
 //! to the dense reference path, linearity of the static solve).
 
+mod common;
+
 use kedopt::analysis::{tool_stiffness_dense, FastModel, ToolLoad, ToolStiffness};
 use kedopt::fe::statics::DenseStatics;
 use kedopt::fe::{BeamTheory, Entity, Frame, Joint, Material, Rect};
@@ -313,15 +315,7 @@ fn certified_least_stiffness_matches_a_65_by_65_polar_grid() {
         panic!("the paper study samples the cone")
     };
     let exec = Executor::plain();
-    let (s, n) = (tilt_max.sin(), 65);
-    let mut polar = vec![Pose::HOME];
-    for i in 1..n {
-        let r = s * i as f64 / (n - 1) as f64;
-        for j in 0..n {
-            let phi = std::f64::consts::TAU * j as f64 / n as f64;
-            polar.push(Pose::from_axis(r * phi.cos(), r * phi.sin()).unwrap());
-        }
-    }
+    let polar = common::polar_poses(tilt_max, 65);
     for (case, beam) in [(0, "euler-bernoulli"), (1, "timoshenko")] {
         study.file.model.beam = Some(if beam == "timoshenko" {
             kedopt::study::BeamKind::Timoshenko

@@ -252,45 +252,19 @@ pub fn unused_tables(study: &Study) -> Vec<String> {
         return vec![];
     };
     let kind = study.file.study.kind;
-    let used: &[&str] = match kind {
-        Kind::Paper => &[
-            "study",
-            "design",
-            "model",
-            "workspace",
-            "stiffness",
-            "paper",
-        ],
-        Kind::Optimise => &[
-            "study",
-            "design",
-            "model",
-            "workspace",
-            "stiffness",
-            "optimise",
-        ],
-        Kind::Pareto => &[
-            "study",
-            "design",
-            "model",
-            "workspace",
-            "stiffness",
-            "optimise",
-            "pareto",
-        ],
-        Kind::Solvers => &[
-            "study",
-            "design",
-            "model",
-            "workspace",
-            "stiffness",
-            "optimise",
-            "solvers",
-        ],
+    // every kind reads these; then its own
+    const COMMON: [&str; 5] = ["study", "design", "model", "workspace", "stiffness"];
+    let own: &[&str] = match kind {
+        Kind::Paper => &["paper"],
+        Kind::Optimise => &["optimise"],
+        Kind::Pareto => &["optimise", "pareto"],
+        Kind::Solvers => &["optimise", "solvers"],
     };
     let name = crate::study::a_kind(kind);
     doc.iter()
-        .filter(|(k, v)| v.is_table() && !used.contains(&k.as_str()))
+        .filter(|(k, v)| {
+            v.is_table() && !COMMON.contains(&k.as_str()) && !own.contains(&k.as_str())
+        })
         .map(|(k, _)| {
             // a table that is there is checked whatever the kind (one rule for all)
             let also = if k == "optimise" {

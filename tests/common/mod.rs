@@ -105,16 +105,9 @@ pub fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
-/// Least f1 of `design` over a polar grid of the cone `tilt_max`: `n` radii `s i / (n - 1)`
-/// (`s = sin tilt_max`) times `n` azimuths `2 pi j / n`, so it samples the rim, where a
-/// Cartesian grid has few points (brute force on the fast path, itself checked against the
-/// dense oracle in tests/fast_path.rs).
-pub fn polar_min_of(
-    design: &kedopt::mechanism::Design,
-    model: kedopt::mechanism::ModelSpec,
-    tilt_max: f64,
-    n: usize,
-) -> f64 {
+/// The poses of [`polar_min_of`]'s grid: home, then `n - 1` radii `s i / (n - 1)` times `n`
+/// azimuths `2 pi j / n` (`s = sin tilt_max`).
+pub fn polar_poses(tilt_max: f64, n: usize) -> Vec<kedopt::kinematics::Pose> {
     use kedopt::kinematics::Pose;
     let s = tilt_max.sin();
     let mut poses = vec![Pose::HOME];
@@ -125,6 +118,20 @@ pub fn polar_min_of(
             poses.push(Pose::from_axis(r * phi.cos(), r * phi.sin()).unwrap());
         }
     }
+    poses
+}
+
+/// Least f1 of `design` over a polar grid of the cone `tilt_max`: `n` radii `s i / (n - 1)`
+/// (`s = sin tilt_max`) times `n` azimuths `2 pi j / n`, so it samples the rim, where a
+/// Cartesian grid has few points (brute force on the fast path, itself checked against the
+/// dense oracle in tests/fast_path.rs).
+pub fn polar_min_of(
+    design: &kedopt::mechanism::Design,
+    model: kedopt::mechanism::ModelSpec,
+    tilt_max: f64,
+    n: usize,
+) -> f64 {
+    let poses = polar_poses(tilt_max, n);
     kedopt::analysis::workspace_frequencies(design, &poses, model, 1, true)
         .unwrap()
         .iter()
