@@ -9,7 +9,7 @@ use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Proble
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum};
+use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
 use crate::mechanism::solids::{pair_name, Solids};
 use crate::study::{Objective, Study};
 
@@ -52,9 +52,17 @@ pub struct ClearanceConstraint {
     pub floor: f64,
     pub search: ClearanceSearch,
     /// (pair, pose) rows, in the order learnt.
-    critical: Mutex<Vec<((usize, usize), Pose)>>,
+    critical: Mutex<Vec<CriticalRow>>,
+    /// Solids of some design whose members the rows replace by their own design's (only the
+    /// rows' members are built at each point).
+    scratch: Solids,
     /// (shared with its fresh copies: a design's search does not depend on what was learnt)
     memo: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
+    /// The exact test's refined pairs per design ([`ClearanceSearch::refined`]), and the
+    /// traces of the last sweeps that make it cheap (shared with the fresh copies: neither
+    /// depends on what was learnt, and the refined pairs do not depend on the traces).
+    verdicts: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
+    traces: Arc<Mutex<SweepTraces>>,
     /// The last rows asked for: (x, with gradients, rows learnt then, rows). The solver asks
     /// for the same point's rows several times a step (each SQP iteration from the centre,
     /// each restoration).
@@ -66,6 +74,14 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
+
+/// A learnt row: a pair at a pose, with the pose's rotations of A and B.
+#[derive(Clone, Debug)]
+struct CriticalRow {
+    pair: (usize, usize),
+    pose: Pose,
+    turns: (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>),
+}
 
 /// Rows memoised (the last points asked for).
 const ROW_MEMO: usize = 8;
@@ -95,7 +111,10 @@ impl ClearanceConstraint {
             floor,
             search,
             critical: Mutex::new(Vec::new()),
+            scratch: Solids::new(&Design::default()),
             memo: Arc::new(Mutex::new(HashMap::new())),
+            verdicts: Default::default(),
+            traces: Default::default(),
             row_memo: Mutex::new(Default::default()),
             spent: Default::default(),
         }
@@ -110,7 +129,10 @@ impl ClearanceConstraint {
             floor: self.floor,
             search: self.search.clone(),
             critical: Mutex::new(Vec::new()),
+            scratch: self.scratch.clone(),
             memo: self.memo.clone(),
+            verdicts: self.verdicts.clone(),
+            traces: self.traces.clone(),
             row_memo: Mutex::new(Default::default()),
             spent: self.spent.clone(),
         }
@@ -151,10 +173,33 @@ impl ClearanceConstraint {
         v
     }
 
+    /// The pairs of `design` that may come below the floor, refined (the pairs [`Self::minima`]
+    /// refines, the same values), memoised by `x`: the exact test needs no more, and near
+    /// designs already searched it sweeps only the pairs their sweeps cannot rule out.
+    fn refined(&self, x: &[f64], design: &Design) -> Vec<PairMinimum> {
+        let key = crate::optim::evaluator::cache_key(x);
+        if let Some(v) = self.verdicts.lock().expect("verdicts").get(&key) {
+            return v.clone();
+        }
+        let t0 = std::time::Instant::now();
+        // a copy of the traces (shared data), so that other threads' tests go on meanwhile
+        let mut traces = self.traces.lock().expect("traces").clone();
+        let v = self
+            .search
+            .refined(design, self.floor + CLEARANCE_SAFETY, &mut traces);
+        *self.traces.lock().expect("traces") = traces;
+        self.spend(0, t0);
+        self.verdicts
+            .lock()
+            .expect("verdicts")
+            .insert(key, v.clone());
+        v
+    }
+
     /// The exact test: the design's least clearance at least the floor (plus
     /// [`CLEARANCE_SAFETY`]); `x` keys the memo.
     pub fn check(&self, x: &[f64], design: &Design) -> Result<(), String> {
-        let m = self.minima(x, design);
+        let m = self.refined(x, design);
         let l = least(&m);
         if l.is_some_and(|l| l.clearance < self.floor + CLEARANCE_SAFETY) {
             // A design the rows let through but the workspace test refuses: its worst poses
@@ -176,24 +221,52 @@ impl ClearanceConstraint {
     }
 
     fn learn(&self, x: &[f64], design: &Design) {
-        let m = self.minima(x, design);
+        let m = self.refined(x, design);
         let mut crit = self.critical.lock().expect("rows");
         for p in m
             .iter()
             .filter(|p| p.refined && p.clearance < self.floor + ROW_BAND)
         {
-            let same = crit.iter().filter(|(q, _)| *q == p.pair);
+            let same = crit.iter().filter(|r| r.pair == p.pair);
             let mut n = 0;
             let mut near = false;
-            for (_, pose) in same {
+            for CriticalRow { pose, .. } in same {
                 n += 1;
                 near |= (pose.theta1 - p.pose.theta1).abs() < 1e-3
                     && (pose.theta2 - p.pose.theta2).abs() < 1e-3;
             }
             if !near && n < ROWS_PER_PAIR {
-                crit.push((p.pair, p.pose));
+                crit.push(CriticalRow {
+                    pair: p.pair,
+                    pose: p.pose,
+                    turns: Solids::rotations(p.pose),
+                });
             }
         }
+    }
+
+    /// The first row (in the order of [`Self::rows`]) whose value is below `-tol`: a row's
+    /// exact clearance is computed only where its cheap lower bounds do not show it held.
+    fn first_violation(&self, design: &Design, tol: f64) -> Option<f64> {
+        let crit = self.critical.lock().expect("rows").clone();
+        if crit.is_empty() {
+            return None;
+        }
+        let t0 = std::time::Instant::now();
+        let mut members: Vec<usize> = crit.iter().flat_map(|r| [r.pair.0, r.pair.1]).collect();
+        members.sort_unstable();
+        members.dedup();
+        let solids = self.scratch.with_members_of(design, &members);
+        // a clearance at least this leaves its row's value above -tol (with room for the
+        // rounding of the subtraction)
+        let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
+        let v = crit.iter().find_map(|r| {
+            let c = solids.pair_clearance_turned(r.pair, &r.turns, cut)?;
+            let value = c - self.floor - CLEARANCE_SAFETY;
+            (value < ROW_BAND && !(value >= -tol)).then_some(value)
+        });
+        self.spend(1, t0);
+        v
     }
 
     /// The rows at the learnt poses, with one-sided-difference gradients in `keys` where
@@ -230,7 +303,7 @@ impl ClearanceConstraint {
     }
     fn rows_inner(
         &self,
-        crit: Vec<((usize, usize), Pose)>,
+        crit: Vec<CriticalRow>,
         x: &[f64],
         design: &Design,
         keys: &[&'static str],
@@ -239,22 +312,25 @@ impl ClearanceConstraint {
         if crit.is_empty() {
             return vec![];
         }
-        let solids = Solids::new(design);
+        // only the rows' members are built
+        let mut members: Vec<usize> = crit.iter().flat_map(|r| [r.pair.0, r.pair.1]).collect();
+        members.sort_unstable();
+        members.dedup();
+        let solids = self.scratch.with_members_of(design, &members);
+        // the rows near activity: a row's exact value is computed only below the band
+        let band = self.floor + CLEARANCE_SAFETY + ROW_BAND;
         let live: Vec<_> = crit
             .into_iter()
-            .map(|(p, pose)| {
-                (
-                    p,
-                    pose,
-                    solids.pair_clearance(p, pose) - self.floor - CLEARANCE_SAFETY,
-                )
+            .filter_map(|r| {
+                let c = solids.pair_clearance_turned(r.pair, &r.turns, band)?;
+                Some((r, c - self.floor - CLEARANCE_SAFETY))
             })
-            .filter(|r| r.2 < ROW_BAND)
+            .filter(|r| r.1 < ROW_BAND)
             .collect();
         if !gradients {
             return live
                 .into_iter()
-                .map(|(_, _, value)| ExplicitRow {
+                .map(|(_, value)| ExplicitRow {
                     value,
                     gradient: vec![],
                 })
@@ -262,33 +338,45 @@ impl ClearanceConstraint {
         }
         // the solver's linearisation: the rows near activity (a trust-region step moves a
         // clearance by millimetres at most; the others only need their values)
-        let live: Vec<_> = live.into_iter().filter(|r| r.2 < GRADIENT_BAND).collect();
+        let live: Vec<_> = live.into_iter().filter(|r| r.1 < GRADIENT_BAND).collect();
         if live.is_empty() {
             return vec![];
         }
         // one-sided differences: at a fixed pose the clearance of boxes is piecewise linear
         // in the lengths and sizes (the closest features move linearly with them)
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
+        // only the rows' members are rebuilt for each variable
+        let mut members: Vec<usize> = live
+            .iter()
+            .flat_map(|(r, _)| [r.pair.0, r.pair.1])
+            .collect();
+        members.sort_unstable();
+        members.dedup();
         for (i, k) in keys.iter().enumerate() {
             let h = 1e-7;
             let mut dp = design.clone();
             dp.set(k, x[i] + h).expect("known key");
-            let sp = Solids::new(&dp);
+            let sp = solids.with_members_of(&dp, &members);
             // a variable moves only some members (and the links with their joints): rows of
             // pairs it leaves alone have no slope in it
-            let moved: Vec<bool> = (0..23)
-                .map(|m| sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m))
-                .collect();
-            for (r, (p, pose, v)) in live.iter().enumerate() {
+            let mut moved = [false; 23];
+            for &m in &members {
+                moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m);
+            }
+            for (n, (r, v)) in live.iter().enumerate() {
+                let p = r.pair;
                 if moved[p.0] || moved[p.1] {
                     let base = v + self.floor + CLEARANCE_SAFETY;
-                    grads[r][i] = (sp.pair_clearance(*p, *pose) - base) / h;
+                    let c = sp
+                        .pair_clearance_turned(p, &r.turns, f64::INFINITY)
+                        .expect("below infinity");
+                    grads[n][i] = (c - base) / h;
                 }
             }
         }
         live.into_iter()
             .zip(grads)
-            .map(|((_, _, value), gradient)| ExplicitRow { value, gradient })
+            .map(|((_, value), gradient)| ExplicitRow { value, gradient })
             .collect()
     }
 }
@@ -510,6 +598,13 @@ impl Problem for KedProblem {
             .into_iter()
             .map(|r| r.value)
             .collect()
+    }
+    fn explicit_violation(&self, x: &[f64], tol: f64) -> Option<f64> {
+        let d = self.design(x);
+        if d.check_geometry().is_err() {
+            return None;
+        }
+        self.clearance.first_violation(&d, tol)
     }
     fn explicit_check(&self, x: &[f64]) -> Result<(), String> {
         let d = self.design(x);

@@ -202,3 +202,49 @@ fn committed_optima_keep_their_clearance_on_a_dense_grid() {
     }
     assert!(checked >= 5);
 }
+
+/// Self-consistency of the cheap exact test: along a random walk of designs around Table 1
+/// (steps from a micrometre to centimetres, every variable, the walk's traces carried from
+/// design to design as in a run), `ClearanceSearch::refined` returns exactly, bit for bit, the
+/// pairs the plain search refines and their minima, for a floor the Table 1 post touches
+/// (0) and one most designs break (5 mm). The trace only decides what need not be swept.
+#[test]
+fn the_traced_test_refines_what_the_plain_search_refines() {
+    use kedopt::mechanism::clearance::SweepTraces;
+    use rand::{Rng, SeedableRng};
+    let search = ClearanceSearch::new(&Workspace::default_cone());
+    let keys = kedopt::mechanism::VARIABLES;
+    for (floor, seed) in [(1e-6, 3u64), (0.005, 4)] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut traces = SweepTraces::default();
+        let base = Design::default();
+        let mut d = base.clone();
+        let (mut refined, mut designs) = (0, 0);
+        for step in 0..120 {
+            // mostly small steps about the walk's point, now and then a jump back to Table 1
+            let scale = [1e-6, 1e-4, 1e-3, 5e-3, 2e-2][step % 5];
+            if step % 40 == 39 {
+                d = base.clone();
+            }
+            for k in keys {
+                let v0 = base.get(k).unwrap();
+                let v = d.get(k).unwrap() * (1.0 + scale * rng.random_range(-1.0..1.0));
+                d.set(k, v.clamp(0.6 * v0, 1.5 * v0)).unwrap();
+            }
+            if d.check_geometry().is_err() {
+                continue;
+            }
+            designs += 1;
+            let plain: Vec<_> = search
+                .search(&d, floor)
+                .into_iter()
+                .filter(|m| m.refined)
+                .collect();
+            let traced = search.refined(&d, floor, &mut traces);
+            assert_eq!(traced, plain, "step {step}, floor {floor}");
+            refined += plain.len();
+        }
+        assert!(designs > 100, "{designs}");
+        assert!(refined > 50, "floor {floor}: {refined} refined pairs");
+    }
+}

@@ -62,6 +62,19 @@ impl Obb {
         self.half.norm()
     }
 
+    /// A bound on the Hausdorff distance between this box and `other`: the largest distance
+    /// between corresponding vertices. Every point of one box is a convex combination of its
+    /// vertices; the same combination of the other's vertices lies in the other box and is no
+    /// farther away than the largest vertex move. A signed distance (distance or minus
+    /// penetration depth) changes by at most this when one box is replaced by the other.
+    pub fn vertex_shift(&self, other: &Obb) -> f64 {
+        let (a, b) = (self.vertices(), other.vertices());
+        a.iter()
+            .zip(&b)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max)
+    }
+
     fn vertices(&self) -> [Vector3<f64>; 8] {
         let mut v = [Vector3::zeros(); 8];
         for (k, p) in v.iter_mut().enumerate() {
@@ -72,22 +85,6 @@ impl Obb {
                 + self.axes.column(2) * (s(2) * self.half[2]);
         }
         v
-    }
-
-    /// The 12 edges as (start, end).
-    fn edges(&self) -> [(Vector3<f64>, Vector3<f64>); 12] {
-        let v = self.vertices();
-        let mut e = [(Vector3::zeros(), Vector3::zeros()); 12];
-        let mut n = 0;
-        for k in 0..8usize {
-            for b in 0..3 {
-                if k & (1 << b) == 0 {
-                    e[n] = (v[k], v[k | (1 << b)]);
-                    n += 1;
-                }
-            }
-        }
-        e
     }
 
     /// Distance from a point to the box (0 inside).
@@ -294,7 +291,7 @@ pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> 
     let d = if quick <= gap * (1.0 + 1e-12) + 1e-15 {
         quick
     } else {
-        separated_distance(a, b)
+        separated_distance(a, b, &n, gap, quick)
     };
     if d < cut {
         Ok(d)
@@ -303,24 +300,60 @@ pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> 
     }
 }
 
-/// The distance of two boxes known to be apart: vertex to box, edge to edge.
-fn separated_distance(a: &Obb, b: &Obb) -> f64 {
-    let mut d = f64::INFINITY;
-    for v in a.vertices() {
-        d = d.min(b.point_distance(&v));
+/// The distance of two boxes known to be apart along the unit axis `n` (from a towards b) by
+/// `gap`, given an upper bound `upper` of it: vertex to box, edge to edge, over the features
+/// that can be closest. For the closest points p of a and q of b, `|p - q| >= n.(q - p)`, so p
+/// lies within `upper - gap` of a's support plane along n and q within as much of b's:
+/// features wholly outside those slabs (by more than a rounding allowance) cannot be closest
+/// and are left out. A vertex that comes within rounding of the gap is the distance (the
+/// gap bounds it from below), as in the caller's quick test.
+fn separated_distance(a: &Obb, b: &Obb, n: &Vector3<f64>, gap: f64, upper: f64) -> f64 {
+    let (va, vb) = (a.vertices(), b.vertices());
+    let pa: [f64; 8] = std::array::from_fn(|k| n.dot(&va[k]));
+    let pb: [f64; 8] = std::array::from_fn(|k| n.dot(&vb[k]));
+    let top_a = pa.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let bot_b = pb.iter().copied().fold(f64::INFINITY, f64::min);
+    let slab = |upper: f64| {
+        let slack = (upper - (bot_b - top_a)).max(0.0) + 1e-9 * (1.0 + upper.abs());
+        (top_a - slack, bot_b + slack)
+    };
+    let (in_a, in_b) = slab(upper);
+    let mut d = upper;
+    for k in 0..8 {
+        if pa[k] >= in_a {
+            d = d.min(b.point_distance(&va[k]));
+        }
+        if pb[k] <= in_b {
+            d = d.min(a.point_distance(&vb[k]));
+        }
     }
-    for v in b.vertices() {
-        d = d.min(a.point_distance(&v));
+    if d <= gap * (1.0 + 1e-12) + 1e-15 {
+        return d;
     }
-    let eb = b.edges();
-    for (p0, p1) in a.edges() {
-        let (pm, pr) = ((p0 + p1) * 0.5, 0.5 * (p1 - p0).norm());
-        for (q0, q1) in &eb {
+    let (in_a, in_b) = slab(d);
+    // the edges with a point in their box's slab, with their midpoints and half lengths
+    let edges = |v: &[Vector3<f64>; 8], p: &[f64; 8], keep: &dyn Fn(f64) -> bool| {
+        let mut out = Vec::with_capacity(12);
+        for k in 0..8usize {
+            for bit in 0..3 {
+                let l = k | (1 << bit);
+                if k & (1 << bit) == 0 && (keep(p[k]) || keep(p[l])) {
+                    let (p0, p1) = (v[k], v[l]);
+                    out.push((p0, p1, (p0 + p1) * 0.5, 0.5 * (p1 - p0).norm()));
+                }
+            }
+        }
+        out
+    };
+    let ea = edges(&va, &pa, &|x| x >= in_a);
+    let eb = edges(&vb, &pb, &|x| x <= in_b);
+    for (p0, p1, pm, pr) in &ea {
+        for (q0, q1, qm, qr) in &eb {
             // the segments' bounding spheres cannot beat the best so far: skip
-            if ((q0 + q1) * 0.5 - pm).norm() - pr - 0.5 * (q1 - q0).norm() >= d {
+            if (qm - pm).norm() - pr - qr >= d {
                 continue;
             }
-            d = d.min(segment_distance(&p0, &p1, q0, q1));
+            d = d.min(segment_distance(p0, p1, q0, q1));
         }
     }
     d
@@ -515,6 +548,116 @@ mod tests {
             }
         }
         assert!(apart > 50, "{apart}");
+    }
+
+    /// Brute force (no pruning): every vertex of either box to the other box and every edge of
+    /// one to every edge of the other.
+    fn enumerated_distance(a: &Obb, b: &Obb) -> f64 {
+        let edges = |o: &Obb| {
+            let v = o.vertices();
+            let mut e = Vec::new();
+            for k in 0..8usize {
+                for bit in 0..3 {
+                    if k & (1 << bit) == 0 {
+                        e.push((v[k], v[k | (1 << bit)]));
+                    }
+                }
+            }
+            e
+        };
+        let mut d = f64::INFINITY;
+        for v in a.vertices() {
+            d = d.min(b.point_distance(&v));
+        }
+        for v in b.vertices() {
+            d = d.min(a.point_distance(&v));
+        }
+        for (p0, p1) in edges(a) {
+            for (q0, q1) in edges(b) {
+                d = d.min(segment_distance(&p0, &p1, &q0, &q1));
+            }
+        }
+        d
+    }
+
+    /// The pruned distance of separated boxes (slabs along the separating axis, the vertex
+    /// exit) equals the brute-force enumeration of all 16 vertex-box and 144 edge-edge
+    /// features, to 1e-12 m, for random boxes and for nearly parallel long members (the
+    /// mechanism's usual pairs, where the pruning leaves out most features).
+    #[test]
+    fn pruned_distance_equals_the_full_enumeration() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+        let mut checked = 0;
+        for case in 0..600 {
+            let (a, b) = if case % 2 == 0 {
+                (random_box(&mut rng), random_box(&mut rng))
+            } else {
+                // two bars side by side, each turned a little
+                let turn = |rng: &mut rand_chacha::ChaCha8Rng| {
+                    *Rotation3::from_scaled_axis(Vector3::new(
+                        rng.random_range(-0.05..0.05),
+                        rng.random_range(-0.05..0.05),
+                        rng.random_range(-0.05..0.05),
+                    ))
+                    .matrix()
+                };
+                let bar = |c: [f64; 3], r: Matrix3<f64>| Obb {
+                    centre: Vector3::from(c),
+                    axes: r,
+                    half: Vector3::new(0.1, 0.01, 0.02),
+                };
+                let ta = turn(&mut rng);
+                let tb = turn(&mut rng);
+                let off = [
+                    rng.random_range(-0.15..0.15),
+                    rng.random_range(0.021..0.06),
+                    rng.random_range(-0.03..0.03),
+                ];
+                (bar([0.0; 3], ta), bar(off, tb))
+            };
+            let d = signed_distance(&a, &b);
+            if d > 0.0 {
+                checked += 1;
+                let e = enumerated_distance(&a, &b);
+                assert!((d - e).abs() <= 1e-12, "case {case}: {d} vs {e}");
+            }
+        }
+        assert!(checked > 300, "{checked}");
+    }
+
+    /// Replacing a box by another changes its signed distance to a third by at most their
+    /// vertex shift (the bound the clearance search relies on between two designs), apart or
+    /// overlapping.
+    #[test]
+    fn vertex_shift_bounds_the_change_of_the_signed_distance() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        for _ in 0..400 {
+            let a = random_box(&mut rng);
+            let b = random_box(&mut rng);
+            let r = Rotation3::from_scaled_axis(Vector3::new(
+                rng.random_range(-0.1..0.1),
+                rng.random_range(-0.1..0.1),
+                rng.random_range(-0.1..0.1),
+            ));
+            let b2 = Obb {
+                centre: b.centre
+                    + Vector3::new(
+                        rng.random_range(-0.05..0.05),
+                        rng.random_range(-0.05..0.05),
+                        rng.random_range(-0.05..0.05),
+                    ),
+                axes: r.matrix() * b.axes,
+                half: b.half.map(|h| h * rng.random_range(0.8..1.2)),
+            };
+            let change = (signed_distance(&a, &b2) - signed_distance(&a, &b)).abs();
+            assert!(
+                change <= b.vertex_shift(&b2) + 1e-12,
+                "{change} > {}",
+                b.vertex_shift(&b2)
+            );
+        }
     }
 
     /// Continuity: sliding one box through the other, the signed distance changes by at most

@@ -22,6 +22,7 @@ use crate::kinematics::{Pose, Workspace};
 
 use super::solids::{orbit, rule_pairs, Solids};
 use super::Design;
+use std::sync::Arc;
 
 /// Spacing of the boundary sweep, in degrees of the boundary parameter (360 = once around).
 pub const RIM_STEP_DEG: f64 = 3.0;
@@ -73,7 +74,61 @@ pub struct ClearanceSearch {
     /// For every pair: its representative (index into `reps`) and the image of the orbit it
     /// is (0 identity, 1 y mirror, 2 x mirror, 3 both).
     image_of: Vec<(usize, usize)>,
+    /// The largest |theta1|, |theta2| of the sweep's points (bounding how a link's shift
+    /// differs between two designs, [`Solids::shift_bound`]).
+    tilt: [f64; 2],
 }
+
+/// What the last sweep of each representative pair showed, kept so that the sweeps of
+/// later designs can skip the pairs (and the points) it proves clear
+/// ([`ClearanceSearch::refined`]). Any set of traces gives the same results; nearer ones
+/// make them cheaper.
+#[derive(Clone, Debug, Default)]
+pub struct SweepTraces {
+    pairs: Vec<Option<PairTrace>>,
+    /// The latest full sweeps, whose bounds are the pairs' values wherever these are below
+    /// the refinement limit plus [`TRACK_EXTRA`] (closing far pairs for designs around).
+    full: std::collections::VecDeque<PairTraces>,
+}
+
+/// Every representative pair's trace at one design.
+type PairTraces = Arc<Vec<PairTrace>>;
+
+/// Full sweeps kept.
+const FULL_SWEEPS: usize = 4;
+/// A full sweep keeps the values up to this above the refinement limit [m].
+const TRACK_EXTRA: f64 = 0.02;
+
+/// One pair's sweep at one design.
+#[derive(Clone, Debug)]
+struct PairTrace {
+    /// The design's solids (shared by the pairs swept with it).
+    solids: Arc<Solids>,
+    /// A lower bound of the pair's value at every sweep point [m].
+    at: Arc<Vec<f64>>,
+    /// The least of them: a lower bound of the pair's least value over the sweep [m].
+    lower: f64,
+}
+
+impl PairTrace {
+    fn new(solids: &Arc<Solids>, at: &[f64]) -> Self {
+        PairTrace {
+            solids: solids.clone(),
+            lower: at.iter().copied().fold(f64::INFINITY, f64::min),
+            at: Arc::new(at.to_vec()),
+        }
+    }
+}
+
+/// What a sweep found: the pairs' minima, and per pair (pair-major) a lower bound of its value
+/// at every sweep point.
+struct Sweep {
+    minima: Vec<PairMinimum>,
+    at: Vec<f64>,
+}
+
+/// Rounding allowance of the bound between two designs [m].
+const SHIFT_EPS: f64 = 1e-9;
 
 impl ClearanceSearch {
     /// The search over `ws` for the rule pairs (`solids::rule_pairs`).
@@ -169,7 +224,11 @@ impl ClearanceSearch {
                 }
             }
         }
+        let tilt = points.iter().fold([0.0f64; 2], |t, (_, p, _)| {
+            [t[0].max(p.theta1.abs()), t[1].max(p.theta2.abs())]
+        });
         ClearanceSearch {
+            tilt,
             space,
             points,
             spacing_rad,
@@ -198,7 +257,9 @@ impl ClearanceSearch {
     /// Every pair's least clearance, refined where it may come below `threshold` [m]; the
     /// others carry their sweep value (above `threshold` wherever the pose goes).
     pub fn search(&self, design: &Design, threshold: f64) -> Vec<PairMinimum> {
-        let reps = self.search_pairs(design, threshold, &self.reps);
+        let reps = self
+            .search_pairs(&Solids::new(design), threshold, &self.reps, 0.0, &[])
+            .minima;
         self.pairs
             .iter()
             .zip(&self.image_of)
@@ -213,43 +274,190 @@ impl ClearanceSearch {
             .collect()
     }
 
+    /// The pairs [`Self::search`] refines, with their minima, bit for bit as it finds them,
+    /// at a fraction of its cost after the sweeps recorded in `traces`, which it updates.
+    /// What a pair's clearance can differ between two designs at any pose is bounded by its
+    /// members' shifts ([`Solids::member_shift`]): a pair whose last sweep's least bound,
+    /// less that, stays above the refinement limit is one the search would not refine, and
+    /// is not swept; the others are swept skipping the points where their last sweep's bound,
+    /// less that, shows them above what the sweep has already found. The pairs come in the
+    /// order of [`Self::pairs`].
+    pub fn refined(
+        &self,
+        design: &Design,
+        threshold: f64,
+        traces: &mut SweepTraces,
+    ) -> Vec<PairMinimum> {
+        let solids = Arc::new(Solids::new(design));
+        let limit = self.limit(&solids, threshold);
+        let nrep = self.reps.len();
+        traces.pairs.resize(nrep, None);
+        // member shifts from each traced design (few distinct ones), computed when needed
+        let mut shifts: Vec<(*const Solids, [Option<f64>; 23])> = Vec::new();
+        let mut shift = |t: &PairTrace, q: usize| -> f64 {
+            let key = Arc::as_ptr(&t.solids);
+            let row = match shifts.iter().position(|(k, _)| *k == key) {
+                Some(r) => r,
+                None => {
+                    shifts.push((key, [None; 23]));
+                    shifts.len() - 1
+                }
+            };
+            let (i, j) = self.reps[q];
+            let mut of = |m: usize| {
+                *shifts[row].1[m]
+                    .get_or_insert_with(|| t.solids.member_shift(&solids, m, self.tilt))
+            };
+            of(i) + of(j)
+        };
+        // a pair is closed where some trace, less the shift, keeps it above the limit; the
+        // full sweep that closes most is the one whose bounds the open pairs use too
+        let closes = |t: &PairTrace, s: f64| t.lower - s - SHIFT_EPS >= limit;
+        let mut chosen: Option<(usize, Vec<f64>, usize)> = None;
+        for (n, f) in traces.full.iter().enumerate() {
+            let s: Vec<f64> = (0..nrep).map(|q| shift(&f[q], q)).collect();
+            let open = (0..nrep).filter(|&q| !closes(&f[q], s[q])).count();
+            if chosen.as_ref().is_none_or(|c| open < c.2) {
+                chosen = Some((n, s, open));
+            }
+        }
+        let own: Vec<Option<f64>> = (0..nrep)
+            .map(|q| traces.pairs[q].as_ref().map(|t| shift(t, q)))
+            .collect();
+        let npts = self.points.len();
+        let open: Vec<usize> = (0..nrep)
+            .filter(|&q| {
+                let by_full = chosen
+                    .as_ref()
+                    .is_some_and(|(n, s, _)| closes(&traces.full[*n][q], s[q]));
+                let by_own = traces.pairs[q]
+                    .as_ref()
+                    .zip(own[q])
+                    .is_some_and(|(t, s)| closes(t, s));
+                !(by_full || by_own)
+            })
+            .collect();
+        let full = chosen.is_none() || 3 * open.len() > nrep;
+        let sweep = if full {
+            let s = self.search_pairs(&solids, threshold, &self.reps, TRACK_EXTRA, &[]);
+            let all: Vec<PairTrace> = (0..nrep)
+                .map(|q| PairTrace::new(&solids, &s.at[q * npts..(q + 1) * npts]))
+                .collect();
+            traces.pairs = all.iter().cloned().map(Some).collect();
+            if traces.full.len() >= FULL_SWEEPS {
+                traces.full.pop_front();
+            }
+            traces.full.push_back(Arc::new(all));
+            s.minima
+        } else {
+            // the open pairs' bounds: the better of their own last sweep's and the full one's
+            let (n, s, _) = chosen.as_ref().expect("a full sweep");
+            let prior: Vec<Option<Vec<f64>>> = open
+                .iter()
+                .map(|&q| {
+                    let f = &traces.full[*n][q];
+                    let mut b: Vec<f64> = f.at.iter().map(|v| v - s[q]).collect();
+                    if let (Some(t), Some(so)) = (&traces.pairs[q], own[q]) {
+                        for (b, v) in b.iter_mut().zip(t.at.iter()) {
+                            *b = b.max(v - so);
+                        }
+                    }
+                    Some(b)
+                })
+                .collect();
+            let pairs: Vec<_> = open.iter().map(|&q| self.reps[q]).collect();
+            let sw = self.search_pairs(&solids, threshold, &pairs, 0.0, &prior);
+            for (k, &q) in open.iter().enumerate() {
+                traces.pairs[q] = Some(PairTrace::new(&solids, &sw.at[k * npts..(k + 1) * npts]));
+            }
+            sw.minima
+        };
+        let reps: Vec<usize> = if full { (0..nrep).collect() } else { open };
+        let mut found = vec![None; nrep];
+        for (q, m) in reps.into_iter().zip(sweep) {
+            found[q] = Some(m);
+        }
+        self.pairs
+            .iter()
+            .zip(&self.image_of)
+            .filter_map(|(&p, &(r, k))| {
+                let m = found[r].filter(|m: &PairMinimum| m.refined)?;
+                Some(PairMinimum {
+                    pair: p,
+                    pose: orbit(m.pair, m.pose)[k].1,
+                    ..m
+                })
+            })
+            .collect()
+    }
+
+    /// The sweep value below which a pair is refined: `threshold` plus what the pose may
+    /// change between samples.
+    fn limit(&self, solids: &Solids, threshold: f64) -> f64 {
+        if threshold.is_finite() {
+            threshold + REFINE_MARGIN.min(2.0 * solids.reach() * self.spacing_rad)
+        } else {
+            threshold
+        }
+    }
+
     /// Whether `pair` is searched for itself (not as the mirror image of another).
     pub fn is_representative(&self, pair: (usize, usize)) -> bool {
         self.reps.contains(&pair)
     }
 
+    /// The search of `pairs`, each on its own (a pair's result does not depend on the others
+    /// searched with it). `prior[q]`, where given, is a lower bound of pair q's value at every
+    /// sweep point: the sweep skips the points it shows above what the sweep has found (which
+    /// leaves the result as it is). Besides the minima it returns every point's lower bound
+    /// per pair; with `track_extra > 0` these are the values themselves wherever they are
+    /// below the refinement limit plus `track_extra` (a full sweep's, which closes far pairs
+    /// for the designs around).
     fn search_pairs(
         &self,
-        design: &Design,
+        solids: &Solids,
         threshold: f64,
         pairs: &[(usize, usize)],
-    ) -> Vec<PairMinimum> {
-        let solids = Solids::new(design);
+        track_extra: f64,
+        prior: &[Option<Vec<f64>>],
+    ) -> Sweep {
         let np = pairs.len();
         let mut best = vec![(f64::INFINITY, 0usize); np];
         // between samples a clearance falls by at most reach * spacing
         let reach = solids.reach();
-        let limit = if threshold.is_finite() {
-            threshold + REFINE_MARGIN.min(2.0 * reach * self.spacing_rad)
-        } else {
-            threshold
-        };
-        // Pairs whose bounding spheres stay apart by more than the limit at every pose of a
-        // coarse grid, less what the spheres can move between its points, are never close:
-        // they skip the sweep (their value is then taken at one pose).
+        let limit = self.limit(solids, threshold);
+        let track = limit + track_extra;
+        // Pairs whose bounding spheres stay apart by more than the tracking limit at every
+        // pose of a coarse grid, less what the spheres can move between its points, are never
+        // close: they skip the sweep (their value is then taken at one pose).
         let far: Vec<bool> = {
-            let coarse = &self.coarse;
             let slack = 2.0 * reach * self.coarse_spacing_rad;
-            let placed: Vec<[Obb; 23]> = coarse.iter().map(|p| solids.at(*p)).collect();
+            let mut used = [false; 23];
+            for &(i, j) in pairs {
+                used[i] = true;
+                used[j] = true;
+            }
+            let placed: Vec<[Option<Obb>; 23]> = self
+                .coarse
+                .iter()
+                .map(|p| {
+                    let (ra, rb) = Solids::rotations(*p);
+                    std::array::from_fn(|m| used[m].then(|| solids.member_turned(m, &ra, &rb)))
+                })
+                .collect();
             pairs
                 .iter()
                 .map(|&(i, j)| {
-                    placed
-                        .iter()
-                        .all(|b| crate::geometry::sphere_bound(&b[i], &b[j]) - slack >= limit)
+                    placed.iter().all(|b| {
+                        let (bi, bj) = (b[i].as_ref().expect("used"), b[j].as_ref().expect("used"));
+                        crate::geometry::sphere_bound(bi, bj) - slack >= track
+                    })
                 })
                 .collect()
         };
+        let npts = self.points.len();
+        // every point's lower bound of every pair's value (a far pair's: the tracking limit)
+        let mut at = vec![track; np * npts];
         // A pair last seen at least `lb` apart at pose p0 cannot come below `cut` before its
         // members have moved by lb - cut: each member follows one angle (A theta1, B theta2,
         // a link its joint's) and moves by at most its reach times that angle's change. Such
@@ -264,25 +472,40 @@ impl ClearanceSearch {
                 if far[q] {
                     continue;
                 }
-                let cut = best[q].0.min(limit);
+                // a full sweep keeps every value below the tracking limit
+                let cut = if track_extra > 0.0 {
+                    track
+                } else {
+                    best[q].0.min(limit)
+                };
+                // another design's bound here, less what the pair can differ from it
+                if let Some(Some(pa)) = prior.get(q) {
+                    let lb = pa[k] - SHIFT_EPS;
+                    if lb >= cut {
+                        at[q * npts + k] = lb;
+                        continue;
+                    }
+                }
                 if let Some((lb, p0)) = seen[q] {
                     let was = [p0.theta1, p0.theta2];
                     let (ai, ri) = reach_of[i];
                     let (aj, rj) = reach_of[j];
                     let moved = ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
                     if lb - moved >= cut {
+                        at[q * npts + k] = lb - moved;
                         continue;
                     }
                 }
                 let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, &ra, &rb));
                 let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, &ra, &rb));
-                match crate::geometry::signed_distance_or_bound(&bi, &bj, cut) {
-                    Ok(c) => {
-                        best[q] = (c, k);
-                        seen[q] = Some((c, *pose));
-                    }
-                    Err(lb) => seen[q] = Some((lb, *pose)),
-                }
+                let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
+                    .inspect(|&c| {
+                        if c < best[q].0 {
+                            best[q] = (c, k)
+                        }
+                    });
+                seen[q] = Some((v, *pose));
+                at[q * npts + k] = v;
             }
         }
         let mut out = Vec::with_capacity(np);
@@ -308,7 +531,16 @@ impl ClearanceSearch {
                 });
                 continue;
             }
-            let f = |u: [f64; 2]| solids.pair_clearance(p, self.space.pose(self.space.project(u)));
+            // a poll needs its value only where it beats the best so far (`cut`)
+            let f = |u: [f64; 2], cut: f64| {
+                let (ra, rb) = Solids::rotations(self.space.pose(self.space.project(u)));
+                crate::geometry::signed_distance_below(
+                    &solids.member_turned(p.0, &ra, &rb),
+                    &solids.member_turned(p.1, &ra, &rb),
+                    cut,
+                )
+                .unwrap_or(f64::INFINITY)
+            };
             // a search may stop once what is left to find at its step (reach * step, both
             // members moving) cannot bring the pair below the threshold
             let rate = 2.0 * reach * 1.2;
@@ -325,7 +557,7 @@ impl ClearanceSearch {
                 refined: true,
             });
         }
-        out
+        Sweep { minima: out, at }
     }
 
     /// The least clearance over the rule pairs at one pose, and the pair (for maps).
@@ -344,7 +576,7 @@ impl ClearanceSearch {
     /// `c - rate * step >= stop` (nothing below `stop` left within reach of the step).
     fn interior(
         &self,
-        f: &dyn Fn([f64; 2]) -> f64,
+        f: &dyn Fn([f64; 2], f64) -> f64,
         mut u: [f64; 2],
         mut c: f64,
         stop: f64,
@@ -359,7 +591,7 @@ impl ClearanceSearch {
                     if v == u {
                         continue;
                     }
-                    let cv = f(v);
+                    let cv = f(v, next.map_or(c, |(cb, _)| cb.min(c)));
                     if cv < c && next.is_none_or(|(cb, _)| cv < cb) {
                         next = Some((cv, v));
                     }
@@ -380,7 +612,7 @@ impl ClearanceSearch {
     /// Compass search along the boundary from parameter `t`, stopping as [`Self::interior`].
     fn along_boundary(
         &self,
-        f: &dyn Fn([f64; 2]) -> f64,
+        f: &dyn Fn([f64; 2], f64) -> f64,
         mut t: f64,
         mut c: f64,
         stop: f64,
@@ -397,8 +629,9 @@ impl ClearanceSearch {
                 break;
             }
             for _ in 0..MOVES {
-                let a = f(self.space.boundary(t + dt));
-                let b = f(self.space.boundary(t - dt));
+                // (infinity stands for "not below c")
+                let a = f(self.space.boundary(t + dt), c);
+                let b = f(self.space.boundary(t - dt), c);
                 if a < c && a <= b {
                     (c, t) = (a, t + dt);
                 } else if b < c {

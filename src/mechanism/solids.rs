@@ -186,33 +186,71 @@ pub struct Solids {
 
 impl Solids {
     pub fn new(d: &Design) -> Self {
-        let (x, y) = (Vector3::x(), Vector3::y());
+        let b_home = Self::joints(d);
+        Solids {
+            home: std::array::from_fn(|m| Self::member_home(d, m, &b_home)),
+            b_home,
+        }
+    }
+
+    /// The design's joint points B_i at home (links 1..4).
+    fn joints(d: &Design) -> [Vector3<f64>; 4] {
         let a = super::home_nodes_a(d).map(|n| n.1);
         let b = super::home_nodes_b(d).map(|n| n.1);
+        [a[6], b[2], a[7], b[6]]
+    }
+
+    /// Member `m`'s box at home: the element of mechanism::build, same order.
+    fn member_home(d: &Design, m: usize, b_home: &[Vector3<f64>; 4]) -> Obb {
         let prism = |p: Vector3<f64>, q: Vector3<f64>, s: crate::fe::Rect, w: Vector3<f64>| {
             Obb::prism(p, q, s.w, s.h, w)
         };
-        let mut home = Vec::with_capacity(23);
-        // the elements of mechanism::build, same order
-        for (i, j, s, w) in super::beams_a(d) {
-            home.push(prism(a[i], a[j], s, w));
+        match component(m) {
+            Component::A => {
+                let a = super::home_nodes_a(d).map(|n| n.1);
+                let (i, j, s, w) = super::beams_a(d)[m];
+                prism(a[i], a[j], s, w)
+            }
+            Component::B => {
+                let b = super::home_nodes_b(d).map(|n| n.1);
+                let k = m - 7;
+                let (s, w) = super::section_b(d, k);
+                prism(b[k], b[(k + 1) % 8], s, w)
+            }
+            Component::Link(i) => {
+                let i = (i - 1) as usize;
+                let bi = b_home[i];
+                let w = if i % 2 == 0 {
+                    Vector3::y()
+                } else {
+                    Vector3::x()
+                };
+                let top = bi + Vector3::z() * d.l_ab;
+                let mid = (bi + top) * 0.5;
+                if (m - 15) % 2 == 0 {
+                    prism(bi, mid, d.link, w)
+                } else {
+                    prism(mid, top, d.link, w)
+                }
+            }
         }
-        for k in 0..8 {
-            let (s, w) = super::section_b(d, k);
-            home.push(prism(b[k], b[(k + 1) % 8], s, w));
+    }
+
+    /// These solids with the members `ms` (and the joint points of the links among them) of
+    /// design `d` instead: for those members the same as `Solids::new(d)`, at the cost of
+    /// those alone.
+    pub fn with_members_of(&self, d: &Design, ms: &[usize]) -> Solids {
+        let mut s = self.clone();
+        let joints = Self::joints(d);
+        for &m in ms {
+            if let Component::Link(i) = component(m) {
+                s.b_home[(i - 1) as usize] = joints[(i - 1) as usize];
+            }
         }
-        let b_home = [a[6], b[2], a[7], b[6]];
-        for (i, bi) in b_home.iter().enumerate() {
-            let w = if i % 2 == 0 { y } else { x };
-            let top = bi + Vector3::z() * d.l_ab;
-            let mid = (bi + top) * 0.5;
-            home.push(prism(*bi, mid, d.link, w));
-            home.push(prism(mid, top, d.link, w));
+        for &m in ms {
+            s.home[m] = Self::member_home(d, m, &s.b_home);
         }
-        Solids {
-            home: home.try_into().expect("23 members"),
-            b_home,
-        }
+        s
     }
 
     /// The rigid motion of member `m` at a pose, from the two rotations.
@@ -244,6 +282,24 @@ impl Solids {
         match component(m) {
             Component::Link(i) => self.b_home[(i - 1) as usize] != other.b_home[(i - 1) as usize],
             _ => false,
+        }
+    }
+
+    /// How far any point of member `m` can be from where it is in `other` at a pose whose
+    /// angles are at most `tilt` = (|theta1|, |theta2|) [m]: a bound on the Hausdorff
+    /// distance of the member's two boxes there, so that a pair's clearance differs between
+    /// the two designs by at most the sum of its members' bounds. A and B turn their members
+    /// rigidly (the rotation keeps the home boxes' vertex shift, [`Obb::vertex_shift`]); a
+    /// link is shifted besides by `(R - I)` times its joint point's change, and
+    /// `|(R - I) u| <= |angle| |u|`.
+    pub fn member_shift(&self, other: &Solids, m: usize, tilt: [f64; 2]) -> f64 {
+        let shift = self.home[m].vertex_shift(&other.home[m]);
+        match component(m) {
+            Component::Link(i) => {
+                let i = (i - 1) as usize;
+                shift + tilt[i % 2] * (self.b_home[i] - other.b_home[i]).norm()
+            }
+            _ => shift,
         }
     }
 
@@ -302,6 +358,22 @@ impl Solids {
     /// The signed clearance of pair `p` at `pose` [m] (`geometry::signed_distance`).
     pub fn pair_clearance(&self, p: (usize, usize), pose: Pose) -> f64 {
         crate::geometry::signed_distance(&self.member_at(p.0, pose), &self.member_at(p.1, pose))
+    }
+
+    /// [`Solids::pair_clearance`] at the pose of the rotations `turns`
+    /// ([`Solids::rotations`]) if it is below `cut` (found cheaply where it is not).
+    pub fn pair_clearance_turned(
+        &self,
+        p: (usize, usize),
+        turns: &(Matrix3<f64>, Matrix3<f64>),
+        cut: f64,
+    ) -> Option<f64> {
+        let (ra, rb) = turns;
+        crate::geometry::signed_distance_below(
+            &self.member_turned(p.0, ra, rb),
+            &self.member_turned(p.1, ra, rb),
+            cut,
+        )
     }
 
     /// The largest distance any point of a member can have from the axis it turns about

@@ -294,12 +294,7 @@ impl<'a> Evaluator<'a> {
                 ));
             }
         }
-        if let Some(v) = self
-            .problem
-            .explicit_values(x)
-            .into_iter()
-            .find(|v| !(*v >= -EXPLICIT_TOL))
-        {
+        if let Some(v) = self.problem.explicit_violation(x, EXPLICIT_TOL) {
             return Some(format!("explicit constraint violated: {v} < 0"));
         }
         None

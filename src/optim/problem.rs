@@ -147,6 +147,12 @@ pub trait Problem: Sync {
     fn explicit_values(&self, x: &[f64]) -> Vec<f64> {
         self.explicit_rows(x).into_iter().map(|r| r.value).collect()
     }
+    /// The first of the [`Problem::explicit_values`] below `-tol`, if any (what the
+    /// evaluator's feasibility test asks; override where telling that a row holds costs less
+    /// than its value).
+    fn explicit_violation(&self, x: &[f64], tol: f64) -> Option<f64> {
+        self.explicit_values(x).into_iter().find(|v| !(*v >= -tol))
+    }
     /// The exact test of the explicit constraints over their whole set (for a clearance: the
     /// whole workspace): `Err` says which is broken and by how much. Probes may break it;
     /// a design that does is infeasible. Default: always met.

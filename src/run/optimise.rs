@@ -35,7 +35,9 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
             String::new()
         }
     ));
+    let t0 = std::time::Instant::now();
     let out = optimise_refined(study, ctx, &problem, o.budget, &replayed, 0, study.name())?;
+    let wall = t0.elapsed().as_secs_f64();
     let interrupted = ctx.interrupted();
     let Some(best) = out.best.clone() else {
         if interrupted {
@@ -55,8 +57,12 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
     ));
     let c = out.problem.clearance.cost();
     ctx.monitor.note(&format!(
-        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s",
-        c.searches, c.search_s, c.row_calls, c.rows_s
+        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s ({:.1} % of the run's {wall:.1} s)",
+        c.searches,
+        c.search_s,
+        c.row_calls,
+        c.rows_s,
+        100.0 * (c.search_s + c.rows_s) / wall
     ));
     // The comparison run: run index after the refinement rounds.
     let slenderness_variant = match o.compare_slenderness {

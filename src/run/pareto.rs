@@ -100,11 +100,12 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
     let interrupted = ctx.interrupted();
     let c = base_problem.clearance.cost();
     ctx.monitor.note(&format!(
-        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s ({:.1} s for all caps)",
+        "clearance constraint: {} workspace tests in {:.3} s, {} row evaluations in {:.3} s ({:.1} % of the {:.1} s for all caps; summed over the threads)",
         c.searches,
         c.search_s,
         c.row_calls,
         c.rows_s,
+        100.0 * (c.search_s + c.rows_s) / t0.elapsed().as_secs_f64(),
         t0.elapsed().as_secs_f64()
     ));
     let mut front = non_dominated(runs.iter().filter_map(|r| r.best.clone()).collect());

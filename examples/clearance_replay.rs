@@ -1,0 +1,69 @@
+//! Profile helper for the clearance constraint: `cargo run --release --example
+//! clearance_replay -- STUDY HISTORY.csv [repeats]` runs the exact workspace test on every
+//! design of a run's history (in its order, on one thread, each repeat with nothing memoised)
+//! and then the rows the solver asks for, and prints the medians. Run it under
+//! `perf record` to see where the clearance's time goes.
+
+use kedopt::optim::Problem;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let path = args
+        .next()
+        .unwrap_or_else(|| "studies/optimise.toml".into());
+    let hist = args.next().expect("a history.csv");
+    let repeats: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let study = kedopt::study::Study::load(std::path::Path::new(&path)).expect("study");
+    let keys = kedopt::ked::KedProblem::from_study(&study).keys;
+    let text = std::fs::read_to_string(hist).expect("history");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let cols: Vec<usize> = keys
+        .iter()
+        .map(|k| header.iter().position(|h| h == k).expect("key column"))
+        .collect();
+    let xs: Vec<Vec<f64>> = lines
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            cols.iter().map(|&c| f.get(c)?.parse().ok()).collect()
+        })
+        .collect();
+    let (mut test, mut vals, mut grads) = (vec![], vec![], vec![]);
+    let mut refused = 0;
+    for _ in 0..repeats {
+        let problem = kedopt::ked::KedProblem::from_study(&study);
+        let t0 = std::time::Instant::now();
+        refused = 0;
+        for x in &xs {
+            let d = problem.design(x);
+            if d.check_geometry().is_ok() && problem.clearance.check(x, &d).is_err() {
+                refused += 1;
+            }
+        }
+        test.push(t0.elapsed().as_secs_f64());
+        let t1 = std::time::Instant::now();
+        for x in &xs {
+            std::hint::black_box(problem.explicit_values(x));
+        }
+        vals.push(t1.elapsed().as_secs_f64());
+        let t2 = std::time::Instant::now();
+        for x in &xs {
+            std::hint::black_box(problem.explicit_rows(x));
+        }
+        grads.push(t2.elapsed().as_secs_f64());
+    }
+    let n = xs.len() as f64;
+    println!(
+        "{} designs, {refused} refused; medians of {repeats}: exact test {:.1} us a design, row values {:.1} us, rows with gradients {:.1} us",
+        xs.len(),
+        median(test) * 1e6 / n,
+        median(vals) * 1e6 / n,
+        median(grads) * 1e6 / n
+    );
+}
