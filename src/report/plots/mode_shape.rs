@@ -125,30 +125,128 @@ fn common_scale(span: &[f64; 3], panel: (u32, u32)) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Which labels go below their point rather than above it: a label whose text (drawn to
-/// the right of its point, about 0.55 em a character) would run into the one of a label at
-/// nearly the same height is moved below, so that the two stay readable ("link 1, link 3"
-/// and "link 4" at the links' mid-height). `scale`: pixels per model unit; `px`: font size.
-fn stagger(labels: &[((f64, f64), String)], scale: f64, px: f64) -> Vec<bool> {
-    let width = |n: &str| n.chars().count() as f64 * 0.55 * px;
-    let mut below = vec![false; labels.len()];
-    let mut order: Vec<usize> = (0..labels.len()).collect();
-    order.sort_by(|&a, &b| labels[a].0 .0.total_cmp(&labels[b].0 .0));
-    for (k, &i) in order.iter().enumerate() {
-        let ((x, y), _) = &labels[i];
-        let clash = |flag: bool| {
-            order[..k].iter().any(|&j| {
-                let ((xj, yj), nj) = &labels[j];
-                below[j] == flag
-                    && ((y - yj) * scale).abs() < 1.5 * px
-                    && (x - xj) * scale < width(nj) + 6.0
-            })
-        };
-        if clash(false) && !clash(true) {
-            below[i] = true;
+/// A label's text box in model units: left edge, centre height, width, half height.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LabelBox {
+    x: f64,
+    y: f64,
+    w: f64,
+    hh: f64,
+}
+
+impl LabelBox {
+    /// Distance from the box to the segment a-b (0 where they meet).
+    fn segment_distance(&self, a: (f64, f64), b: (f64, f64)) -> f64 {
+        let (x0, x1, y0, y1) = (self.x, self.x + self.w, self.y - self.hh, self.y + self.hh);
+        let inside = |p: (f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
+        if inside(a) || inside(b) {
+            return 0.0;
         }
+        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
+        let mut d = f64::INFINITY;
+        for k in 0..4 {
+            let (c, e) = (corners[k], corners[(k + 1) % 4]);
+            if segments_cross(a, b, c, e) {
+                return 0.0;
+            }
+            d = d.min(point_segment(c, a, b)).min(point_segment(a, c, e));
+            d = d.min(point_segment(b, c, e));
+        }
+        d
     }
-    below
+
+    fn overlaps(&self, o: &LabelBox, pad: f64) -> bool {
+        self.x < o.x + o.w + pad
+            && o.x < self.x + self.w + pad
+            && (self.y - o.y).abs() < self.hh + o.hh + pad
+    }
+}
+
+fn point_segment(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (du, dv) = (b.0 - a.0, b.1 - a.1);
+    let l2 = du * du + dv * dv;
+    let t = if l2 > 0.0 {
+        (((p.0 - a.0) * du + (p.1 - a.1) * dv) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a.0 - t * du).hypot(p.1 - a.1 - t * dv)
+}
+
+fn segments_cross(a: (f64, f64), b: (f64, f64), c: (f64, f64), d: (f64, f64)) -> bool {
+    let orient = |p: (f64, f64), q: (f64, f64), r: (f64, f64)| {
+        (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0)
+    };
+    let (o1, o2) = (orient(a, b, c), orient(a, b, d));
+    let (o3, o4) = (orient(c, d, a), orient(c, d, b));
+    o1 * o2 < 0.0 && o3 * o4 < 0.0
+}
+
+/// Where each label's text goes: the first of a ring of candidate places around its point
+/// (nearest first) whose box keeps clear of every member (`members`: segments with the
+/// half depth they are drawn with, model units), of the labels placed before it and of the
+/// panel's edges (`bounds`: u0, u1, v0, v1). Where no candidate is clear, the one that keeps
+/// farthest from the members. `scale`: pixels per model unit; `px`: the font size.
+fn place_labels(
+    labels: &[((f64, f64), String)],
+    members: &[((f64, f64), (f64, f64), f64)],
+    bounds: (f64, f64, f64, f64),
+    scale: f64,
+    px: f64,
+) -> Vec<LabelBox> {
+    let pad = 3.0 / scale;
+    let mut placed: Vec<LabelBox> = Vec::new();
+    for ((x, y), name) in labels {
+        let w = name.chars().count() as f64 * 0.55 * px / scale;
+        let hh = 0.65 * px / scale;
+        let mut best: Option<(f64, LabelBox)> = None;
+        'search: for dist in [
+            10.0, 20.0, 32.0, 46.0, 62.0, 80.0, 100.0, 125.0, 155.0, 190.0, 230.0, 280.0,
+        ] {
+            for k in 0..24 {
+                // up-right first, then around
+                let a = std::f64::consts::FRAC_PI_4 + std::f64::consts::TAU * k as f64 / 24.0;
+                let (c, s) = (a.cos(), a.sin());
+                let r = dist / scale;
+                let cx = x + c * (r + w / 2.0);
+                let cy = y + s * (r + hh);
+                let b = LabelBox {
+                    x: cx - w / 2.0,
+                    y: cy,
+                    w,
+                    hh,
+                };
+                let inside = b.x >= bounds.0 + pad
+                    && b.x + w <= bounds.1 - pad
+                    && b.y - hh >= bounds.2 + pad
+                    && b.y + hh <= bounds.3 - pad;
+                if !inside || placed.iter().any(|o| b.overlaps(o, pad)) {
+                    continue;
+                }
+                let clear = members
+                    .iter()
+                    .map(|&(p, q, half)| b.segment_distance(p, q) - half - pad)
+                    .fold(f64::INFINITY, f64::min);
+                if clear > 0.0 {
+                    best = Some((clear, b));
+                    break 'search;
+                }
+                if best.as_ref().is_none_or(|(c0, _)| clear > *c0) {
+                    best = Some((clear, b));
+                }
+            }
+        }
+        placed.push(best.map_or(
+            LabelBox {
+                x: *x,
+                y: *y,
+                w,
+                hh,
+            },
+            |(_, b)| b,
+        ));
+    }
+    placed
 }
 
 struct Single<'a>(&'a ModeShape);
@@ -323,14 +421,31 @@ fn paint_row<DB: DrawingBackend>(
                     None => merged.push((q, name.clone())),
                 }
             }
-            let below = stagger(&merged, scale, TICK_PX);
-            for ((q, name), below) in merged.into_iter().zip(below) {
-                let dy = if below { 10 } else { -8 };
+            // the members as they are drawn: bands of their section depth, the mode's lines
+            let mut members: Vec<((f64, f64), (f64, f64), f64)> = Vec::new();
+            for (k, sg) in m.undeformed.iter().enumerate().filter(|(_, s)| ok(s)) {
+                let h = m.half_extents.get(k).copied().unwrap_or([0.0; 3]);
+                members.push((proj(&sg[0]), proj(&sg[1]), h[u].max(h[v])));
+            }
+            for sg in m.deformed.iter().filter(ok) {
+                members.push((proj(&sg[0]), proj(&sg[1]), 1.5 / scale));
+            }
+            let boxes = place_labels(&merged, &members, (u0, u1, v0, v1), scale, TICK_PX);
+            for ((q, name), b) in merged.into_iter().zip(boxes) {
+                // a leader from the point to the nearest point of the text's box
+                let near = (q.0.clamp(b.x, b.x + b.w), q.1.clamp(b.y - b.hh, b.y + b.hh));
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![q, near],
+                    LABEL.stroke_width(1),
+                )))?;
                 chart.draw_series(std::iter::once(
-                    EmptyElement::at(q)
-                        + Circle::new((0, 0), 3, LABEL.filled())
-                        + Text::new(name, (6, dy), label_style.clone()),
+                    EmptyElement::at(q) + Circle::new((0, 0), 3, LABEL.filled()),
                 ))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    name,
+                    (b.x, b.y),
+                    label_style.clone(),
+                )))?;
             }
         }
         chart.draw_series(std::iter::once(Rectangle::new(
@@ -397,20 +512,70 @@ fn paint_legend<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, m: &ModeShape
 
 #[cfg(test)]
 mod tests {
-    use super::stagger;
+    use super::{place_labels, LabelBox};
 
-    /// Two labels at one height, the right one starting inside the left one's text (14
-    /// characters at 14 px are about 108 px wide; the points are 73 px apart): the right
-    /// one goes below. Far apart, or at other heights, both stay above.
+    /// Labels on a frame of crossing members (a ring with spokes and posts, the components'
+    /// points on the members, two at one point's height) are placed clear of every member
+    /// band, of one another and of the panel's edges; each stays near its point.
     #[test]
-    fn labels_that_would_overlap_are_staggered() {
+    fn labels_are_placed_clear_of_the_members() {
         let scale = 1700.0; // px per m
+        let h = 0.006; // half depth of every band
+        let mut members = Vec::new();
+        // a ring of 12 chords of radius 0.08, spokes to the centre, two posts
+        let p = |k: usize| {
+            let a = std::f64::consts::TAU * k as f64 / 12.0;
+            (0.08 * a.cos(), 0.08 * a.sin())
+        };
+        for k in 0..12 {
+            members.push((p(k), p(k + 1), h));
+            if k % 3 == 0 {
+                members.push(((0.0, 0.0), p(k), h));
+            }
+        }
+        members.push(((-0.03, -0.1), (-0.03, 0.1), h));
+        members.push(((0.03, -0.1), (0.03, 0.1), h));
         let l = |x: f64, y: f64, n: &str| ((x, y), n.to_string());
-        let close = [l(0.043, 0.058, "link 4"), l(0.0, 0.058, "link 1, link 3")];
-        assert_eq!(stagger(&close, scale, 14.0), [true, false]);
-        let far = [l(0.0, 0.058, "link 1, link 3"), l(0.1, 0.058, "link 4")];
-        assert_eq!(stagger(&far, scale, 14.0), [false, false]);
-        let heights = [l(0.0, 0.0, "B (ring)"), l(0.01, 0.058, "link 1")];
-        assert_eq!(stagger(&heights, scale, 14.0), [false, false]);
+        let labels = [
+            l(0.0, 0.0, "component A"),
+            l(0.08, 0.0, "B (ring)"),
+            l(-0.03, 0.058, "link 1, link 3"),
+            l(0.03, 0.058, "link 4"),
+            l(0.0, 0.08, "platform (tool)"),
+        ];
+        let bounds = (-0.15, 0.15, -0.13, 0.13);
+        let boxes = place_labels(&labels, &members, bounds, scale, 14.0);
+        let pad = 3.0 / scale;
+        for (b, ((x, y), name)) in boxes.iter().zip(&labels) {
+            for &(a, c, half) in &members {
+                let d = b.segment_distance(a, c);
+                assert!(d >= half + pad - 1e-12, "{name}: {d} from a member");
+            }
+            assert!(b.x >= bounds.0 && b.x + b.w <= bounds.1, "{name}");
+            assert!(b.y - b.hh >= bounds.2 && b.y + b.hh <= bounds.3, "{name}");
+            let near = (x.clamp(b.x, b.x + b.w) - x).hypot(y.clamp(b.y - b.hh, b.y + b.hh) - y);
+            assert!(near * scale <= 160.0, "{name}: {} px away", near * scale);
+        }
+        for i in 0..boxes.len() {
+            for j in 0..i {
+                assert!(!boxes[i].overlaps(&boxes[j], 0.0), "{i} and {j} overlap");
+            }
+        }
+    }
+
+    /// The box-to-segment distance: a segment through the box is at 0, one beside it at the
+    /// gap, one past a corner at the corner's distance (closed forms).
+    #[test]
+    fn box_to_segment_distance_closed_forms() {
+        let b = LabelBox {
+            x: 0.0,
+            y: 0.0,
+            w: 2.0,
+            hh: 0.5,
+        };
+        assert_eq!(b.segment_distance((-1.0, 0.0), (3.0, 0.0)), 0.0);
+        assert!((b.segment_distance((0.0, 1.5), (2.0, 1.5)) - 1.0).abs() < 1e-12);
+        assert!((b.segment_distance((3.0, 1.5), (3.0, 4.0)) - 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(b.segment_distance((1.0, -3.0), (1.0, 3.0)), 0.0);
     }
 }
