@@ -56,6 +56,10 @@ pub struct ClearanceConstraint {
     /// Solids of some design whose members the rows replace by their own design's (only the
     /// rows' members are built at each point).
     scratch: Solids,
+    /// Per variable (in the order of the keys the rows were first asked with), the members it
+    /// can move ([`moved_by`]): the rows' slopes are taken only in the variables that move
+    /// one of their members.
+    movers: Mutex<Option<Movers>>,
     /// (shared with its fresh copies: a design's search does not depend on what was learnt)
     memo: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
     /// The exact test's refined pairs per design ([`ClearanceSearch::refined`]), and the
@@ -74,6 +78,7 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
+type Movers = (Vec<&'static str>, Vec<[bool; 23]>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
 #[derive(Clone, Debug)]
@@ -112,6 +117,7 @@ impl ClearanceConstraint {
             search,
             critical: Mutex::new(Vec::new()),
             scratch: Solids::new(&Design::default()),
+            movers: Mutex::new(None),
             memo: Arc::new(Mutex::new(HashMap::new())),
             verdicts: Default::default(),
             traces: Default::default(),
@@ -130,6 +136,7 @@ impl ClearanceConstraint {
             search: self.search.clone(),
             critical: Mutex::new(Vec::new()),
             scratch: self.scratch.clone(),
+            movers: Mutex::new(None),
             memo: self.memo.clone(),
             verdicts: self.verdicts.clone(),
             traces: self.traces.clone(),
@@ -248,7 +255,8 @@ impl ClearanceConstraint {
     /// The first row (in the order of [`Self::rows`]) whose value is below `-tol`: a row's
     /// exact clearance is computed only where its cheap lower bounds do not show it held.
     fn first_violation(&self, design: &Design, tol: f64) -> Option<f64> {
-        let crit = self.critical.lock().expect("rows").clone();
+        // (under the lock: a run's rows are its own, and this is short)
+        let crit = self.critical.lock().expect("rows");
         if crit.is_empty() {
             return None;
         }
@@ -352,7 +360,17 @@ impl ClearanceConstraint {
             .collect();
         members.sort_unstable();
         members.dedup();
+        let movers = {
+            let mut m = self.movers.lock().expect("movers");
+            if m.as_ref().is_none_or(|(k, _)| k.as_slice() != keys) {
+                *m = Some((keys.to_vec(), keys.iter().map(|k| moved_by(k)).collect()));
+            }
+            m.as_ref().expect("just set").1.clone()
+        };
         for (i, k) in keys.iter().enumerate() {
+            if !members.iter().any(|&m| movers[i][m]) {
+                continue; // moves none of the rows' members: no slope
+            }
             let h = 1e-7;
             let mut dp = design.clone();
             dp.set(k, x[i] + h).expect("known key");
@@ -379,6 +397,31 @@ impl ClearanceConstraint {
             .map(|((_, value), gradient)| ExplicitRow { value, gradient })
             .collect()
     }
+}
+
+/// The members (and, for a link, its joint point) that design variable `key` can move: those
+/// whose home box changes when the variable does, at Table 1 and at a design with every
+/// variable 1.25 times larger. The boxes are affine in the variables (docs/model.md Sect. 2,
+/// 7), so a member that moves at all moves at either design; the union guards against a
+/// coincidence at one of them.
+fn moved_by(key: &str) -> [bool; 23] {
+    let mut out = [false; 23];
+    let mut big = Design::default();
+    for k in crate::mechanism::VARIABLES {
+        let v = big.get(k).expect("a variable");
+        big.set(k, 1.25 * v).expect("a variable");
+    }
+    for d in [Design::default(), big] {
+        let (Ok(v), mut dp) = (d.get(key), d.clone()) else {
+            return [true; 23]; // not a sizing variable: assume it moves everything
+        };
+        dp.set(key, v * (1.0 + 1e-3) + 1e-6).expect("a variable");
+        let (s, sp) = (Solids::new(&d), Solids::new(&dp));
+        for (m, o) in out.iter_mut().enumerate() {
+            *o |= sp.home()[m] != s.home()[m] || sp.joint_moved(&s, m);
+        }
+    }
+    out
 }
 
 impl KedProblem {

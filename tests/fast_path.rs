@@ -74,7 +74,7 @@ fn fast_matches_dense_random_designs_and_poses() {
             let model = FastModel::new(&d, mesh).unwrap();
             for _ in 0..poses {
                 let p = random_pose(&mut rng);
-                for nev in [1, 4, 6] {
+                for nev in [1, 2, 4, 6] {
                     check(&d, p, ModelSpec::from(mesh), nev, &model);
                 }
             }
@@ -94,7 +94,7 @@ fn fast_matches_dense_timoshenko() {
             let model = FastModel::new(&d, spec).unwrap();
             for _ in 0..poses {
                 let p = random_pose(&mut rng);
-                for nev in [1, 4] {
+                for nev in [1, 2, 4] {
                     check(&d, p, spec, nev, &model);
                 }
             }
@@ -157,7 +157,7 @@ fn parallel_equals_sequential_bitwise() {
             }
         }
         // the optimiser's path (model setup, wake-up of the other workers, shared pose counter)
-        for nev in [1, 4] {
+        for nev in [1, 2, 4] {
             let seq = workspace_frequencies(&d, &poses, 1, nev, false).unwrap();
             for threads in [2, 3] {
                 let pool = exec.pool_builder(threads).build().unwrap();

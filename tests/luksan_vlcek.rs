@@ -198,4 +198,25 @@ fn every_problem_has_a_test_with_its_budget() {
     let expected: Vec<(String, usize)> =
         expected.iter().map(|(n, b)| (n.to_string(), *b)).collect();
     assert_eq!(names, expected);
+    // and each has its test in this file: deleting one fails here
+    let source = include_str!("luksan_vlcek.rs");
+    for (name, budget) in &expected {
+        let f = if name == "HS22" {
+            format!("fn hock_schittkowski_22_within_{budget}_evaluations()")
+        } else {
+            let snake = name.to_lowercase().replace('-', "_");
+            format!("fn luksan_vlcek_{snake}_within_{budget}_evaluations()")
+        };
+        let at = source
+            .find(&f)
+            .unwrap_or_else(|| panic!("{name}: no `{f}` in this file"));
+        // the test is one: `#[test]` right above, a `check` call right below
+        let before = &source[..at];
+        assert!(
+            before.trim_end().ends_with("#[test]"),
+            "{name}: `{f}` is not a test"
+        );
+        let body = &source[at..at + 200.min(source.len() - at)];
+        assert!(body.contains("check(&"), "{name}: `{f}` does not check");
+    }
 }

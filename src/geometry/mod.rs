@@ -248,7 +248,28 @@ pub fn signed_distance(a: &Obb, b: &Obb) -> f64 {
 /// [`signed_distance`] if it is below `cut`, else `None`, found cheaply where it is not: the
 /// bounding spheres, then the separating-axis gap, bound the distance from below.
 pub fn signed_distance_below(a: &Obb, b: &Obb, cut: f64) -> Option<f64> {
+    if sphere_bound(a, b) >= cut || face_separated(a, b, cut) {
+        return None;
+    }
     signed_distance_or_bound(a, b, cut).ok()
+}
+
+/// Whether a face normal of either box separates them by at least `cut` (the distance is at
+/// least any axis's separation): the cheap half of the separating-axis test.
+fn face_separated(a: &Obb, b: &Obb, cut: f64) -> bool {
+    let tw = b.centre - a.centre;
+    let proj = |o: &Obb, n: &Vector3<f64>| {
+        (0..3)
+            .map(|k| o.half[k] * o.axes.column(k).dot(n).abs())
+            .sum::<f64>()
+    };
+    (0..3).any(|k| {
+        let n = a.axes.column(k).into_owned();
+        tw.dot(&n).abs() - a.half[k] - proj(b, &n) >= cut
+    }) || (0..3).any(|k| {
+        let n = b.axes.column(k).into_owned();
+        tw.dot(&n).abs() - b.half[k] - proj(a, &n) >= cut
+    })
 }
 
 /// [`signed_distance`] (`Ok`) if it is below `cut`; else (`Err`) a lower bound of it that is

@@ -65,8 +65,8 @@ pub struct ClearanceSearch {
     step: [f64; 2],
     pairs: Vec<(usize, usize)>,
     /// A coarse grid of poses covering the workspace within `coarse_spacing_rad` (the far
-    /// pairs' test).
-    coarse: Vec<Pose>,
+    /// pairs' test), as the rotations of A and B there.
+    coarse_turns: Vec<Turns>,
     coarse_spacing_rad: f64,
     /// The pairs searched: one of each mirror orbit where the workspace is symmetric (every
     /// design is, `solids::orbit`), else all.
@@ -75,9 +75,13 @@ pub struct ClearanceSearch {
     /// is (0 identity, 1 y mirror, 2 x mirror, 3 both).
     image_of: Vec<(usize, usize)>,
     /// The largest |theta1|, |theta2| of the sweep's points (bounding how a link's shift
-    /// differs between two designs, [`Solids::shift_bound`]).
+    /// differs between two designs, [`Solids::member_shift`]).
     tilt: [f64; 2],
+    /// The rotations of A and B at every sweep point (computed once).
+    turns: Vec<Turns>,
 }
+
+type Turns = (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>);
 
 /// What the last sweep of each representative pair showed, kept so that the sweeps of
 /// later designs can skip the pairs (and the points) it proves clear
@@ -108,6 +112,21 @@ struct PairTrace {
     at: Arc<Vec<f64>>,
     /// The least of them: a lower bound of the pair's least value over the sweep [m].
     lower: f64,
+}
+
+/// A pair's bounds from earlier sweeps: a full sweep's and its own last one's, each with how
+/// much the pair can differ from it here.
+struct Prior<'a> {
+    full: (&'a [f64], f64),
+    own: Option<(&'a [f64], f64)>,
+}
+
+impl Prior<'_> {
+    /// A lower bound of the pair's value at sweep point `k` here.
+    fn at(&self, k: usize) -> f64 {
+        let f = self.full.0[k] - self.full.1;
+        self.own.map_or(f, |(o, s)| f.max(o[k] - s))
+    }
 }
 
 impl PairTrace {
@@ -229,12 +248,16 @@ impl ClearanceSearch {
         });
         ClearanceSearch {
             tilt,
+            turns: points
+                .iter()
+                .map(|(_, p, _)| Solids::rotations(*p))
+                .collect(),
+            coarse_turns: coarse.iter().map(|p| Solids::rotations(*p)).collect(),
             space,
             points,
             spacing_rad,
             step,
             pairs,
-            coarse,
             coarse_spacing_rad,
             reps,
             image_of,
@@ -313,30 +336,33 @@ impl ClearanceSearch {
         // a pair is closed where some trace, less the shift, keeps it above the limit; the
         // full sweep that closes most is the one whose bounds the open pairs use too
         let closes = |t: &PairTrace, s: f64| t.lower - s - SHIFT_EPS >= limit;
+        // (the newest first; the first that leaves few open will do)
         let mut chosen: Option<(usize, Vec<f64>, usize)> = None;
-        for (n, f) in traces.full.iter().enumerate() {
+        for (n, f) in traces.full.iter().enumerate().rev() {
             let s: Vec<f64> = (0..nrep).map(|q| shift(&f[q], q)).collect();
             let open = (0..nrep).filter(|&q| !closes(&f[q], s[q])).count();
             if chosen.as_ref().is_none_or(|c| open < c.2) {
                 chosen = Some((n, s, open));
             }
+            if 3 * open <= nrep {
+                break;
+            }
         }
-        let own: Vec<Option<f64>> = (0..nrep)
-            .map(|q| traces.pairs[q].as_ref().map(|t| shift(t, q)))
-            .collect();
         let npts = self.points.len();
-        let open: Vec<usize> = (0..nrep)
-            .filter(|&q| {
-                let by_full = chosen
-                    .as_ref()
-                    .is_some_and(|(n, s, _)| closes(&traces.full[*n][q], s[q]));
-                let by_own = traces.pairs[q]
-                    .as_ref()
-                    .zip(own[q])
-                    .is_some_and(|(t, s)| closes(t, s));
-                !(by_full || by_own)
-            })
-            .collect();
+        // the pairs left open, with their own last sweep's shift where they have one
+        let mut open: Vec<(usize, Option<f64>)> = Vec::new();
+        for q in 0..nrep {
+            let by_full = chosen
+                .as_ref()
+                .is_some_and(|(n, s, _)| closes(&traces.full[*n][q], s[q]));
+            if by_full {
+                continue;
+            }
+            let own = traces.pairs[q].as_ref().map(|t| (t, shift(t, q)));
+            if !own.is_some_and(|(t, s)| closes(t, s)) {
+                open.push((q, own.map(|(_, s)| s)));
+            }
+        }
         let full = chosen.is_none() || 3 * open.len() > nrep;
         let sweep = if full {
             let s = self.search_pairs(&solids, threshold, &self.reps, TRACK_EXTRA, &[]);
@@ -352,27 +378,30 @@ impl ClearanceSearch {
         } else {
             // the open pairs' bounds: the better of their own last sweep's and the full one's
             let (n, s, _) = chosen.as_ref().expect("a full sweep");
-            let prior: Vec<Option<Vec<f64>>> = open
+            let prior: Vec<Option<Prior>> = open
                 .iter()
-                .map(|&q| {
-                    let f = &traces.full[*n][q];
-                    let mut b: Vec<f64> = f.at.iter().map(|v| v - s[q]).collect();
-                    if let (Some(t), Some(so)) = (&traces.pairs[q], own[q]) {
-                        for (b, v) in b.iter_mut().zip(t.at.iter()) {
-                            *b = b.max(v - so);
-                        }
-                    }
-                    Some(b)
+                .map(|&(q, so)| {
+                    Some(Prior {
+                        full: (&traces.full[*n][q].at, s[q]),
+                        own: traces.pairs[q]
+                            .as_ref()
+                            .zip(so)
+                            .map(|(t, so)| (&t.at[..], so)),
+                    })
                 })
                 .collect();
-            let pairs: Vec<_> = open.iter().map(|&q| self.reps[q]).collect();
+            let pairs: Vec<_> = open.iter().map(|&(q, _)| self.reps[q]).collect();
             let sw = self.search_pairs(&solids, threshold, &pairs, 0.0, &prior);
-            for (k, &q) in open.iter().enumerate() {
+            for (k, &(q, _)) in open.iter().enumerate() {
                 traces.pairs[q] = Some(PairTrace::new(&solids, &sw.at[k * npts..(k + 1) * npts]));
             }
             sw.minima
         };
-        let reps: Vec<usize> = if full { (0..nrep).collect() } else { open };
+        let reps: Vec<usize> = if full {
+            (0..nrep).collect()
+        } else {
+            open.iter().map(|&(q, _)| q).collect()
+        };
         let mut found = vec![None; nrep];
         for (q, m) in reps.into_iter().zip(sweep) {
             found[q] = Some(m);
@@ -419,7 +448,7 @@ impl ClearanceSearch {
         threshold: f64,
         pairs: &[(usize, usize)],
         track_extra: f64,
-        prior: &[Option<Vec<f64>>],
+        prior: &[Option<Prior>],
     ) -> Sweep {
         let np = pairs.len();
         let mut best = vec![(f64::INFINITY, 0usize); np];
@@ -438,11 +467,10 @@ impl ClearanceSearch {
                 used[j] = true;
             }
             let placed: Vec<[Option<Obb>; 23]> = self
-                .coarse
+                .coarse_turns
                 .iter()
-                .map(|p| {
-                    let (ra, rb) = Solids::rotations(*p);
-                    std::array::from_fn(|m| used[m].then(|| solids.member_turned(m, &ra, &rb)))
+                .map(|(ra, rb)| {
+                    std::array::from_fn(|m| used[m].then(|| solids.member_turned(m, ra, rb)))
                 })
                 .collect();
             pairs
@@ -465,7 +493,7 @@ impl ClearanceSearch {
         let reach_of: Vec<(usize, f64)> = (0..23).map(|m| solids.member_reach(m)).collect();
         let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
         for (k, (_, pose, _)) in self.points.iter().enumerate() {
-            let (ra, rb) = Solids::rotations(*pose);
+            let (ra, rb) = &self.turns[k];
             let mut boxes: [Option<Obb>; 23] = [None; 23];
             let angle = [pose.theta1, pose.theta2];
             for (q, &(i, j)) in pairs.iter().enumerate() {
@@ -479,8 +507,8 @@ impl ClearanceSearch {
                     best[q].0.min(limit)
                 };
                 // another design's bound here, less what the pair can differ from it
-                if let Some(Some(pa)) = prior.get(q) {
-                    let lb = pa[k] - SHIFT_EPS;
+                if let Some(Some(pr)) = prior.get(q) {
+                    let lb = pr.at(k) - SHIFT_EPS;
                     if lb >= cut {
                         at[q * npts + k] = lb;
                         continue;
@@ -496,8 +524,8 @@ impl ClearanceSearch {
                         continue;
                     }
                 }
-                let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, &ra, &rb));
-                let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, &ra, &rb));
+                let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, ra, rb));
+                let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
                 let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
                     .inspect(|&c| {
                         if c < best[q].0 {

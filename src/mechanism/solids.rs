@@ -176,6 +176,25 @@ pub fn orbit(p: (usize, usize), pose: Pose) -> [((usize, usize), Pose); 4] {
     [(p, pose), y, x, xy]
 }
 
+/// A design's home nodes of A and B and its joint points B_i (links 1..4).
+struct Nodes {
+    a: [Vector3<f64>; 8],
+    b: [Vector3<f64>; 8],
+    joints: [Vector3<f64>; 4],
+}
+
+impl Nodes {
+    fn of(d: &Design) -> Self {
+        let a = super::home_nodes_a(d).map(|n| n.1);
+        let b = super::home_nodes_b(d).map(|n| n.1);
+        Nodes {
+            a,
+            b,
+            joints: [a[6], b[2], a[7], b[6]],
+        }
+    }
+}
+
 /// The members of one design at the home pose, in their components' frames.
 #[derive(Clone, Debug)]
 pub struct Solids {
@@ -186,33 +205,27 @@ pub struct Solids {
 
 impl Solids {
     pub fn new(d: &Design) -> Self {
-        let b_home = Self::joints(d);
+        let nodes = Nodes::of(d);
         Solids {
-            home: std::array::from_fn(|m| Self::member_home(d, m, &b_home)),
-            b_home,
+            home: std::array::from_fn(|m| Self::member_home(d, m, &nodes)),
+            b_home: nodes.joints,
         }
     }
 
-    /// The design's joint points B_i at home (links 1..4).
-    fn joints(d: &Design) -> [Vector3<f64>; 4] {
-        let a = super::home_nodes_a(d).map(|n| n.1);
-        let b = super::home_nodes_b(d).map(|n| n.1);
-        [a[6], b[2], a[7], b[6]]
-    }
-
     /// Member `m`'s box at home: the element of mechanism::build, same order.
-    fn member_home(d: &Design, m: usize, b_home: &[Vector3<f64>; 4]) -> Obb {
+    fn member_home(d: &Design, m: usize, nodes: &Nodes) -> Obb {
         let prism = |p: Vector3<f64>, q: Vector3<f64>, s: crate::fe::Rect, w: Vector3<f64>| {
             Obb::prism(p, q, s.w, s.h, w)
         };
+        let b_home = &nodes.joints;
         match component(m) {
             Component::A => {
-                let a = super::home_nodes_a(d).map(|n| n.1);
+                let a = &nodes.a;
                 let (i, j, s, w) = super::beams_a(d)[m];
                 prism(a[i], a[j], s, w)
             }
             Component::B => {
-                let b = super::home_nodes_b(d).map(|n| n.1);
+                let b = &nodes.b;
                 let k = m - 7;
                 let (s, w) = super::section_b(d, k);
                 prism(b[k], b[(k + 1) % 8], s, w)
@@ -241,14 +254,12 @@ impl Solids {
     /// those alone.
     pub fn with_members_of(&self, d: &Design, ms: &[usize]) -> Solids {
         let mut s = self.clone();
-        let joints = Self::joints(d);
+        let nodes = Nodes::of(d);
         for &m in ms {
             if let Component::Link(i) = component(m) {
-                s.b_home[(i - 1) as usize] = joints[(i - 1) as usize];
+                s.b_home[(i - 1) as usize] = nodes.joints[(i - 1) as usize];
             }
-        }
-        for &m in ms {
-            s.home[m] = Self::member_home(d, m, &s.b_home);
+            s.home[m] = Self::member_home(d, m, &nodes);
         }
         s
     }

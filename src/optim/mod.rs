@@ -210,7 +210,17 @@ mod tests {
                 ..TrSettings::default()
             };
             let r = TrustRegion::new(s).run(&mut ev, seed);
-            f_stars.push(r.best.unwrap().objective.unwrap());
+            // the reference is not the trust region's alone: the best of its long run and of
+            // long runs of the two other solvers (20000 evaluations each)
+            let mut best = r.best.unwrap().objective.unwrap();
+            let others: [&(dyn Solver + Sync); 2] = [&NelderMeadSolver::default(), &Pso::default()];
+            for o in others {
+                let mut ev = Evaluator::new(&p).with_budget(20_000);
+                if let Some(b) = o.run(&mut ev, seed).best.and_then(|b| b.objective) {
+                    best = best.max(b);
+                }
+            }
+            f_stars.push(best);
         }
         for s in all_solvers() {
             let mut fs = Vec::new();
@@ -248,5 +258,13 @@ mod tests {
         let med = |name: &str| median(table.iter().find(|t| t.0 == name).unwrap().1.clone());
         assert!(med("trust-region") > med("nelder-mead"));
         assert!(med("trust-region") > med("pso"));
+        // and within the budget it comes close to the reference on every seed
+        let tr = &table.iter().find(|t| t.0 == "trust-region").unwrap().1;
+        for (f, s) in tr.iter().zip(&f_stars) {
+            assert!(
+                *f >= s - 1e-6 * s.abs(),
+                "trust region {f} vs reference {s}"
+            );
+        }
     }
 }
