@@ -4,7 +4,12 @@
 //! conforming Hermite-cubic element the frequencies converge from above, so for each of the
 //! first four modes the changes between successive meshes must shrink:
 //! |f(1) - f(2)| > |f(2) - f(4)| > |f(4) - f(8)|, and the frequencies must not increase with
-//! refinement (up to round-off). Run with `-- --nocapture` to see the table.
+//! refinement (up to round-off). The rate is checked too: for consistent-mass cubic Hermite
+//! elements the eigenvalue error is O(h^4) (Strang and Fix, An Analysis of the Finite Element
+//! Method, 1973, Sect. 6.3: h^(2(k - m)) with k = 4, m = 2), so each halving of h shrinks the
+//! change by about 16; measured 7 to 16 (the coarse meshes are not yet asymptotic), and each
+//! ratio must be at least 6, which a second-order error (a lumped mass, a linear element:
+//! about 4) would not reach. Run with `-- --nocapture` to see the table.
 
 use kedopt::analysis::pose_modes;
 use kedopt::kinematics::Pose;
@@ -40,6 +45,12 @@ fn seed_2015_home_pose_mesh_convergence() {
                 w[1] < w[0],
                 "mode {}: differences {d:?} do not shrink",
                 mode + 1
+            );
+            assert!(
+                w[0] / w[1] >= 6.0,
+                "mode {}: differences {d:?} shrink by {:.1} < 6 per halving (O(h^4) expected)",
+                mode + 1,
+                w[0] / w[1]
             );
         }
         for w in f.windows(2) {
