@@ -88,6 +88,14 @@ struct CriticalRow {
     turns: (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>),
 }
 
+/// The members of `rows`' pairs, each once, in order.
+fn members_of<'a>(rows: impl Iterator<Item = &'a CriticalRow>) -> Vec<usize> {
+    let mut m: Vec<usize> = rows.flat_map(|r| [r.pair.0, r.pair.1]).collect();
+    m.sort_unstable();
+    m.dedup();
+    m
+}
+
 /// Rows memoised (the last points asked for).
 const ROW_MEMO: usize = 8;
 
@@ -261,10 +269,9 @@ impl ClearanceConstraint {
             return None;
         }
         let t0 = std::time::Instant::now();
-        let mut members: Vec<usize> = crit.iter().flat_map(|r| [r.pair.0, r.pair.1]).collect();
-        members.sort_unstable();
-        members.dedup();
-        let solids = self.scratch.with_members_of(design, &members);
+        let solids = self
+            .scratch
+            .with_members_of(design, &members_of(crit.iter()));
         // a clearance at least this leaves its row's value above -tol (with room for the
         // rounding of the subtraction)
         let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
@@ -321,10 +328,9 @@ impl ClearanceConstraint {
             return vec![];
         }
         // only the rows' members are built
-        let mut members: Vec<usize> = crit.iter().flat_map(|r| [r.pair.0, r.pair.1]).collect();
-        members.sort_unstable();
-        members.dedup();
-        let solids = self.scratch.with_members_of(design, &members);
+        let solids = self
+            .scratch
+            .with_members_of(design, &members_of(crit.iter()));
         // the rows near activity: a row's exact value is computed only below the band
         let band = self.floor + CLEARANCE_SAFETY + ROW_BAND;
         let live: Vec<_> = crit
@@ -354,12 +360,7 @@ impl ClearanceConstraint {
         // in the lengths and sizes (the closest features move linearly with them)
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
         // only the rows' members are rebuilt for each variable
-        let mut members: Vec<usize> = live
-            .iter()
-            .flat_map(|(r, _)| [r.pair.0, r.pair.1])
-            .collect();
-        members.sort_unstable();
-        members.dedup();
+        let members = members_of(live.iter().map(|(r, _)| r));
         let movers = {
             let mut m = self.movers.lock().expect("movers");
             if m.as_ref().is_none_or(|(k, _)| k.as_slice() != keys) {

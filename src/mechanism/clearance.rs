@@ -561,13 +561,10 @@ impl ClearanceSearch {
             }
             // a poll needs its value only where it beats the best so far (`cut`)
             let f = |u: [f64; 2], cut: f64| {
-                let (ra, rb) = Solids::rotations(self.space.pose(self.space.project(u)));
-                crate::geometry::signed_distance_below(
-                    &solids.member_turned(p.0, &ra, &rb),
-                    &solids.member_turned(p.1, &ra, &rb),
-                    cut,
-                )
-                .unwrap_or(f64::INFINITY)
+                let turns = Solids::rotations(self.space.pose(self.space.project(u)));
+                solids
+                    .pair_clearance_turned(p, &turns, cut)
+                    .unwrap_or(f64::INFINITY)
             };
             // a search may stop once what is left to find at its step (reach * step, both
             // members moving) cannot bring the pair below the threshold

@@ -368,7 +368,8 @@ impl Solids {
 
     /// The signed clearance of pair `p` at `pose` [m] (`geometry::signed_distance`).
     pub fn pair_clearance(&self, p: (usize, usize), pose: Pose) -> f64 {
-        crate::geometry::signed_distance(&self.member_at(p.0, pose), &self.member_at(p.1, pose))
+        self.pair_clearance_turned(p, &Self::rotations(pose), f64::INFINITY)
+            .expect("below infinity")
     }
 
     /// [`Solids::pair_clearance`] at the pose of the rotations `turns`
