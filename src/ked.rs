@@ -71,6 +71,10 @@ pub struct ClearanceConstraint {
     /// for the same point's rows several times a step (each SQP iteration from the centre,
     /// each restoration).
     row_memo: Mutex<std::collections::VecDeque<RowMemo>>,
+    /// The feasibility tests' answers ([`Self::first_violation`]) per (x, tolerance), for the
+    /// rows learnt so far (the count they hold for): a trust-region step asks the same point
+    /// again (its screen and its projection), about 4 calls in 10 in the optimise study.
+    violations: Mutex<ViolationMemo>,
     /// What the constraint has cost: workspace searches and their nanoseconds, row
     /// evaluations and theirs ([`ClearanceConstraint::cost`]).
     /// (shared with its fresh copies: a study's cost adds up over its runs)
@@ -78,6 +82,7 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
+type ViolationMemo = (usize, HashMap<(Vec<u64>, u64), Option<f64>>);
 type Movers = (Vec<&'static str>, Vec<[bool; 23]>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
@@ -130,6 +135,7 @@ impl ClearanceConstraint {
             verdicts: Default::default(),
             traces: Default::default(),
             row_memo: Mutex::new(Default::default()),
+            violations: Mutex::new(Default::default()),
             spent: Default::default(),
         }
     }
@@ -149,6 +155,7 @@ impl ClearanceConstraint {
             verdicts: self.verdicts.clone(),
             traces: self.traces.clone(),
             row_memo: Mutex::new(Default::default()),
+            violations: Mutex::new(Default::default()),
             spent: self.spent.clone(),
         }
     }
@@ -262,11 +269,22 @@ impl ClearanceConstraint {
 
     /// The first row (in the order of [`Self::rows`]) whose value is below `-tol`: a row's
     /// exact clearance is computed only where its cheap lower bounds do not show it held.
-    fn first_violation(&self, design: &Design, tol: f64) -> Option<f64> {
+    fn first_violation(&self, x: &[f64], design: &Design, tol: f64) -> Option<f64> {
         // (under the lock: a run's rows are its own, and this is short)
         let crit = self.critical.lock().expect("rows");
         if crit.is_empty() {
             return None;
+        }
+        let key = (crate::optim::evaluator::cache_key(x), tol.to_bits());
+        {
+            let mut memo = self.violations.lock().expect("violation memo");
+            if memo.0 != crit.len() {
+                // rows learnt since: the answers were for fewer rows
+                *memo = (crit.len(), HashMap::new());
+            }
+            if let Some(&v) = memo.1.get(&key) {
+                return v;
+            }
         }
         let t0 = std::time::Instant::now();
         let solids = self
@@ -281,6 +299,11 @@ impl ClearanceConstraint {
             (value < ROW_BAND && !(value >= -tol)).then_some(value)
         });
         self.spend(1, t0);
+        self.violations
+            .lock()
+            .expect("violation memo")
+            .1
+            .insert(key, v);
         v
     }
 
@@ -648,7 +671,7 @@ impl Problem for KedProblem {
         if d.check_geometry().is_err() {
             return None;
         }
-        self.clearance.first_violation(&d, tol)
+        self.clearance.first_violation(x, &d, tol)
     }
     fn explicit_check(&self, x: &[f64]) -> Result<(), String> {
         let d = self.design(x);
@@ -694,5 +717,43 @@ mod tests {
         let p = KedProblem::from_study(&Study::load(&path).unwrap());
         assert!(!p.executor.spins());
         assert!(p.with_executor(Executor::tuned()).executor.spins());
+    }
+
+    /// The feasibility test's memo answers for the rows learnt so far: after more rows are
+    /// learnt, a point is tested against them, not answered from before (and the answer is
+    /// the first row below the tolerance, as the rows' values give it).
+    #[test]
+    fn the_violation_memo_follows_the_learnt_rows() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/optimise.toml");
+        let p = KedProblem::from_study(&Study::load(&path).unwrap());
+        let at_bound = |name: &str, upper: bool| {
+            let mut x = p.start();
+            let k = p.keys.iter().position(|n| *n == name).unwrap();
+            x[k] = if upper { p.upper()[k] } else { p.lower()[k] };
+            x
+        };
+        // A's base at its deepest runs into B's long sides (by 4 mm); the crossbar at its
+        // deepest into B's short sides (by 1 mm), with A's base clear
+        let (base, cross) = (at_bound("a_base.h", true), at_bound("a_cross.h", true));
+        assert!(
+            p.explicit_check(&base).is_err(),
+            "the test design must collide"
+        );
+        // (the exact test learns the refused design's rows: the base's)
+        assert_eq!(
+            p.explicit_violation(&cross, 1e-9),
+            None,
+            "the base's rows hold"
+        );
+        assert!(
+            p.explicit_check(&cross).is_err(),
+            "the test design must collide"
+        );
+        let v = p
+            .explicit_violation(&cross, 1e-9)
+            .expect("a learnt row is broken");
+        let first = p.explicit_values(&cross).into_iter().find(|v| *v < -1e-9);
+        assert_eq!(Some(v), first);
+        assert_eq!(p.explicit_violation(&cross, 1e-9), Some(v), "asked again");
     }
 }

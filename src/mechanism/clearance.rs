@@ -305,6 +305,12 @@ impl ClearanceSearch {
     /// is not swept; the others are swept skipping the points where their last sweep's bound,
     /// less that, shows them above what the sweep has already found. The pairs come in the
     /// order of [`Self::pairs`].
+    ///
+    /// "Bit for bit" up to ties within rounding: the sweep's skips are valid bounds only to
+    /// rounding, so where a pair's value is the same at many points (a pair that moves as
+    /// one body), the plain sweep may skip its least point by 1e-18 m and refine from another
+    /// (measured: links touching B at 1e-11 m over the whole workspace). The pair's least
+    /// clearance is then the same, its pose another of its minima.
     pub fn refined(
         &self,
         design: &Design,
@@ -459,7 +465,10 @@ impl ClearanceSearch {
         // Pairs whose bounding spheres stay apart by more than the tracking limit at every
         // pose of a coarse grid, less what the spheres can move between its points, are never
         // close: they skip the sweep (their value is then taken at one pose).
-        let far: Vec<bool> = {
+        // (A sweep with priors sweeps only pairs the priors could not close: none is far.)
+        let far: Vec<bool> = if !prior.is_empty() {
+            vec![false; np]
+        } else {
             let slack = 2.0 * reach * self.coarse_spacing_rad;
             let mut used = [false; 23];
             for &(i, j) in pairs {
@@ -492,6 +501,32 @@ impl ClearanceSearch {
         // poses are skipped, and a member's box is placed only when a pair needs it.
         let reach_of: Vec<(usize, f64)> = (0..23).map(|m| solids.member_reach(m)).collect();
         let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
+        // A pair with a prior is first taken where its bounds are least (where the design
+        // swept before had its minimum): the value there is near the pair's least, so the cut
+        // falls at once and the bounds skip more of the other points. The minimum and its
+        // point are the plain sweep's: a tie at a lower point still wins (below).
+        let mut first: Vec<Option<usize>> = vec![None; np];
+        for (q, &(i, j)) in pairs.iter().enumerate() {
+            let Some(Some(pr)) = prior.get(q) else {
+                continue;
+            };
+            if far[q] || track_extra > 0.0 {
+                continue;
+            }
+            let k = (0..npts)
+                .min_by(|&a, &b| pr.at(a).total_cmp(&pr.at(b)))
+                .expect("sweep points");
+            let (ra, rb) = &self.turns[k];
+            let (bi, bj) = (
+                solids.member_turned(i, ra, rb),
+                solids.member_turned(j, ra, rb),
+            );
+            let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, limit)
+                .inspect(|&c| best[q] = (c, k));
+            seen[q] = Some((v, self.points[k].1));
+            at[q * npts + k] = v;
+            first[q] = Some(k);
+        }
         for (k, (_, pose, _)) in self.points.iter().enumerate() {
             let (ra, rb) = &self.turns[k];
             let mut boxes: [Option<Obb>; 23] = [None; 23];
@@ -500,9 +535,15 @@ impl ClearanceSearch {
                 if far[q] {
                     continue;
                 }
-                // a full sweep keeps every value below the tracking limit
+                if first[q] == Some(k) {
+                    continue;
+                }
+                // a full sweep keeps every value below the tracking limit; before the best
+                // point so far, a value equal to the best is taken too (the lowest point wins)
                 let cut = if track_extra > 0.0 {
                     track
+                } else if k < best[q].1 {
+                    best[q].0.next_up().min(limit)
                 } else {
                     best[q].0.min(limit)
                 };
@@ -528,7 +569,7 @@ impl ClearanceSearch {
                 let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
                 let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
                     .inspect(|&c| {
-                        if c < best[q].0 {
+                        if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
                             best[q] = (c, k)
                         }
                     });
