@@ -510,8 +510,8 @@ impl ClearanceSearch {
             let Some(Some(pr)) = prior.get(q) else {
                 continue;
             };
-            if far[q] || track_extra > 0.0 {
-                continue;
+            if track_extra > 0.0 {
+                continue; // (and a pair with a prior is never far: see `far`)
             }
             let k = (0..npts)
                 .min_by(|&a, &b| pr.at(a).total_cmp(&pr.at(b)))
