@@ -10,7 +10,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
-use crate::mechanism::solids::{pair_name, Solids};
+use crate::mechanism::solids::{orbit, pair_name, Solids};
 use crate::study::{Objective, Study};
 
 /// A linear rule `sum(coefficient * value of key) <= upper` as `(name, terms, upper)`.
@@ -91,11 +91,19 @@ struct CriticalRow {
     pair: (usize, usize),
     pose: Pose,
     turns: (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>),
+    /// The earlier row this one is a mirror image of (`solids::orbit`): every design is
+    /// symmetric, so the two have the same clearance and the same slopes at every design, and
+    /// the image takes its original's instead of computing them again.
+    image_of: Option<usize>,
 }
 
-/// The members of `rows`' pairs, each once, in order.
+/// The members of `rows`' pairs, each once, in order (the rows that are mirror images of
+/// others left out: they take their originals' values).
 fn members_of<'a>(rows: impl Iterator<Item = &'a CriticalRow>) -> Vec<usize> {
-    let mut m: Vec<usize> = rows.flat_map(|r| [r.pair.0, r.pair.1]).collect();
+    let mut m: Vec<usize> = rows
+        .filter(|r| r.image_of.is_none())
+        .flat_map(|r| [r.pair.0, r.pair.1])
+        .collect();
     m.sort_unstable();
     m.dedup();
     m
@@ -120,8 +128,10 @@ const GRADIENT_BAND: f64 = 0.002;
 /// The exact test accepts a design whose least clearance is at least the floor plus this
 /// [m]: the search is a refinement, so the optimum keeps a micrometre in hand.
 pub const CLEARANCE_SAFETY: f64 = 1e-6;
-/// Rows learnt per pair at most.
-const ROWS_PER_PAIR: usize = 3;
+/// Rows learnt per pair at most: enough for a least clearance that wanders along the rim as
+/// the design changes (three stalled the exchange method in two caps of the Pareto study,
+/// docs/model.md Sect. 7).
+const ROWS_PER_PAIR: usize = 6;
 
 impl ClearanceConstraint {
     pub fn new(floor: f64, search: ClearanceSearch) -> Self {
@@ -158,6 +168,24 @@ impl ClearanceConstraint {
             violations: Mutex::new(Default::default()),
             spent: self.spent.clone(),
         }
+    }
+
+    /// The same rows with every mirror image computed for itself (tests: the images' copies
+    /// against their own values and slopes).
+    #[cfg(test)]
+    fn without_images(&self) -> Self {
+        let c = self.fresh();
+        *c.critical.lock().unwrap() = self
+            .critical
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|r| CriticalRow {
+                image_of: None,
+                ..r.clone()
+            })
+            .collect();
+        c
     }
 
     /// Searches and row evaluations so far, with the time they took.
@@ -258,10 +286,18 @@ impl ClearanceConstraint {
                     && (pose.theta2 - p.pose.theta2).abs() < 1e-3;
             }
             if !near && n < ROWS_PER_PAIR {
+                // (the search gives a pair's mirror images the exact mirrored poses)
+                let image_of = crit.iter().position(|r| {
+                    r.image_of.is_none()
+                        && orbit(r.pair, r.pose).iter().any(|(q, qp)| {
+                            *q == p.pair && qp.theta1 == p.pose.theta1 && qp.theta2 == p.pose.theta2
+                        })
+                });
                 crit.push(CriticalRow {
                     pair: p.pair,
                     pose: p.pose,
                     turns: Solids::rotations(p.pose),
+                    image_of,
                 });
             }
         }
@@ -293,7 +329,8 @@ impl ClearanceConstraint {
         // a clearance at least this leaves its row's value above -tol (with room for the
         // rounding of the subtraction)
         let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
-        let v = crit.iter().find_map(|r| {
+        // (an image holds where its original does: the same clearance)
+        let v = crit.iter().filter(|r| r.image_of.is_none()).find_map(|r| {
             let c = solids.pair_clearance_turned(r.pair, &r.turns, cut)?;
             let value = c - self.floor - CLEARANCE_SAFETY;
             (value < ROW_BAND && !(value >= -tol)).then_some(value)
@@ -354,15 +391,24 @@ impl ClearanceConstraint {
         let solids = self
             .scratch
             .with_members_of(design, &members_of(crit.iter()));
-        // the rows near activity: a row's exact value is computed only below the band
+        // the rows near activity: a row's exact value is computed only below the band (an
+        // image's is its original's)
         let band = self.floor + CLEARANCE_SAFETY + ROW_BAND;
-        let live: Vec<_> = crit
-            .into_iter()
-            .filter_map(|r| {
-                let c = solids.pair_clearance_turned(r.pair, &r.turns, band)?;
-                Some((r, c - self.floor - CLEARANCE_SAFETY))
-            })
-            .filter(|r| r.1 < ROW_BAND)
+        let mut values: Vec<Option<f64>> = Vec::with_capacity(crit.len());
+        for r in &crit {
+            let c = match r.image_of {
+                Some(i) => values[i],
+                None => solids
+                    .pair_clearance_turned(r.pair, &r.turns, band)
+                    .map(|c| c - self.floor - CLEARANCE_SAFETY),
+            };
+            values.push(c);
+        }
+        // (row index, value) of the rows within the band
+        let live: Vec<(usize, f64)> = values
+            .iter()
+            .enumerate()
+            .filter_map(|(k, v)| v.filter(|&v| v < ROW_BAND).map(|v| (k, v)))
             .collect();
         if !gradients {
             return live
@@ -379,11 +425,33 @@ impl ClearanceConstraint {
         if live.is_empty() {
             return vec![];
         }
-        // one-sided differences: at a fixed pose the clearance of boxes is piecewise linear
-        // in the lengths and sizes (the closest features move linearly with them)
+        // The slopes of the originals (an image takes its original's, which is live too: the
+        // same value): where each row's clearance is realised, the contact's points carried
+        // by the boxes of a one-sided step in each variable (the envelope theorem,
+        // geometry::Contact; at a fixed pose the boxes are affine in the lengths and sizes, so
+        // the step's change is the slope up to rounding).
+        let originals: Vec<usize> = (0..live.len())
+            .filter(|&n| crit[live[n].0].image_of.is_none())
+            .collect();
+        let turned = |s: &Solids, r: &CriticalRow| {
+            let (ra, rb) = &r.turns;
+            (
+                s.member_turned(r.pair.0, ra, rb),
+                s.member_turned(r.pair.1, ra, rb),
+            )
+        };
+        let contacts: Vec<(crate::geometry::Contact, f64)> = originals
+            .iter()
+            .map(|&n| {
+                let (a, b) = turned(&solids, &crit[live[n].0]);
+                let c = crate::geometry::contact(&a, &b);
+                let g = c.gap(&a, &b);
+                (c, g)
+            })
+            .collect();
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
-        // only the rows' members are rebuilt for each variable
-        let members = members_of(live.iter().map(|(r, _)| r));
+        // only the originals' members are rebuilt for each variable
+        let members = members_of(live.iter().map(|&(k, _)| &crit[k]));
         let movers = {
             let mut m = self.movers.lock().expect("movers");
             if m.as_ref().is_none_or(|(k, _)| k.as_slice() != keys) {
@@ -405,15 +473,22 @@ impl ClearanceConstraint {
             for &m in &members {
                 moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m);
             }
-            for (n, (r, v)) in live.iter().enumerate() {
-                let p = r.pair;
-                if moved[p.0] || moved[p.1] {
-                    let base = v + self.floor + CLEARANCE_SAFETY;
-                    let c = sp
-                        .pair_clearance_turned(p, &r.turns, f64::INFINITY)
-                        .expect("below infinity");
-                    grads[n][i] = (c - base) / h;
+            for (&n, (c, g)) in originals.iter().zip(&contacts) {
+                let r = &crit[live[n].0];
+                if moved[r.pair.0] || moved[r.pair.1] {
+                    let (a, b) = turned(&sp, r);
+                    grads[n][i] = (c.gap(&a, &b) - g) / h;
                 }
+            }
+        }
+        // the images' slopes are their originals'
+        for n in 0..live.len() {
+            if let Some(o) = crit[live[n].0].image_of {
+                let m = live
+                    .iter()
+                    .position(|&(k, _)| k == o)
+                    .expect("an image's original is live: the same value");
+                grads[n] = grads[m].clone();
             }
         }
         live.into_iter()
@@ -755,5 +830,80 @@ mod tests {
         let first = p.explicit_values(&cross).into_iter().find(|v| *v < -1e-9);
         assert_eq!(Some(v), first);
         assert_eq!(p.explicit_violation(&cross, 1e-9), Some(v), "asked again");
+    }
+
+    /// The rows of a colliding design (A's base at its deepest into B's long sides), learnt
+    /// by the exact test: a few are mirror images, and each image's copied value and slopes
+    /// equal its own (computed as an original) to rounding (self-consistency: the mechanism's
+    /// mirror symmetry). Then the slopes against central differences of the rows' own values
+    /// (step 1e-6 of each variable's range; where both one-sided differences agree, no change
+    /// of the closest features within the step), at that design and at the study's start.
+    #[test]
+    fn clearance_rows_images_and_slopes() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/optimise.toml");
+        let p = KedProblem::from_study(&Study::load(&path).unwrap());
+        let mut x = p.start();
+        let k = p.keys.iter().position(|n| *n == "a_base.h").unwrap();
+        x[k] = p.upper()[k];
+        assert!(
+            p.explicit_check(&x).is_err(),
+            "the test design must collide"
+        );
+        let images = p
+            .clearance
+            .critical
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|r| r.image_of.is_some())
+            .count();
+        assert!(images > 0, "the learnt rows include mirror images");
+        let own = p.clearance.without_images();
+        let rows = |c: &ClearanceConstraint, x: &[f64]| c.rows(x, &p.design(x), &p.keys, true);
+        let mut compared = 0;
+        for x in [x.clone(), p.start()] {
+            let (a, b) = (rows(&p.clearance, &x), rows(&own, &x));
+            assert_eq!(a.len(), b.len());
+            for (ra, rb) in a.iter().zip(&b) {
+                assert!(
+                    (ra.value - rb.value).abs() < 1e-12,
+                    "{} vs {}",
+                    ra.value,
+                    rb.value
+                );
+                for (ga, gb) in ra.gradient.iter().zip(&rb.gradient) {
+                    assert!((ga - gb).abs() < 1e-6 * (1.0 + gb.abs()), "{ga} vs {gb}");
+                }
+            }
+            for i in 0..x.len() {
+                let h = 1e-6 * (p.upper()[i] - p.lower()[i]);
+                let at = |e: f64| {
+                    let mut y = x.clone();
+                    y[i] += e;
+                    rows(&own, &y)
+                };
+                let (up, down) = (at(h), at(-h));
+                if up.len() != a.len() || down.len() != a.len() {
+                    continue; // a row crossed a band within the step
+                }
+                for n in 0..a.len() {
+                    let (fwd, bwd) = (
+                        (up[n].value - a[n].value) / h,
+                        (a[n].value - down[n].value) / h,
+                    );
+                    if (fwd - bwd).abs() > 1e-4 * (1.0 + fwd.abs()) {
+                        continue; // a kink within the step
+                    }
+                    let g = a[n].gradient[i];
+                    assert!(
+                        (g - 0.5 * (fwd + bwd)).abs() < 1e-5 * (1.0 + g.abs()),
+                        "{}: {g} vs {fwd} / {bwd}",
+                        p.keys[i]
+                    );
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 40, "{compared} slopes compared");
     }
 }

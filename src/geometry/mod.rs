@@ -99,6 +99,17 @@ impl Obb {
         }
         s.sqrt()
     }
+
+    /// The point of the box closest to `p` (`p` itself inside).
+    fn closest_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        let d = p - self.centre;
+        let mut q = self.centre;
+        for k in 0..3 {
+            let ax = self.axes.column(k);
+            q += ax * ax.dot(&d).clamp(-self.half[k], self.half[k]);
+        }
+        q
+    }
 }
 
 /// Distance between the segments p0-p1 and q0-q1 (Ericson, Real-Time Collision Detection,
@@ -109,6 +120,17 @@ pub fn segment_distance(
     q0: &Vector3<f64>,
     q1: &Vector3<f64>,
 ) -> f64 {
+    let (p, q) = segment_closest(p0, p1, q0, q1);
+    (p - q).norm()
+}
+
+/// The closest points of the segments p0-p1 and q0-q1 (Ericson, Sect. 5.1.9).
+fn segment_closest(
+    p0: &Vector3<f64>,
+    p1: &Vector3<f64>,
+    q0: &Vector3<f64>,
+    q1: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
     let d1 = p1 - p0;
     let d2 = q1 - q0;
     let r = p0 - q0;
@@ -143,7 +165,7 @@ pub fn segment_distance(
             (s, t)
         }
     };
-    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+    (p0 + d1 * s, q0 + d2 * t)
 }
 
 /// The separating-axis test: the least overlap of the boxes' projections over the 15
@@ -154,7 +176,7 @@ fn least_overlap(a: &Obb, b: &Obb) -> f64 {
     least_overlap_axis(a, b).0
 }
 
-fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, Option<(usize, usize)>) {
+fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, usize) {
     // In a's frame (Gottschalk et al.): r[i][j] = a_i . b_j, t the centres' offset. Each
     // axis's overlap is a few products of these; the cross axes are normalised by
     // |a_i x b_j| = sqrt(1 - r_ij^2).
@@ -213,8 +235,12 @@ fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, Option<(usize, us
     };
     // orient from a towards b
     let n = if n.dot(&tw) < 0.0 { -n } else { n };
-    let edges = (k >= 6).then(|| ((k - 6) / 3, (k - 6) % 3));
-    (o, n, edges)
+    (o, n, k)
+}
+
+/// The edge directions `(i of a, j of b)` of a cross axis of [`least_overlap_axis`].
+fn cross_edges(k: usize) -> Option<(usize, usize)> {
+    (k >= 6).then(|| ((k - 6) / 3, (k - 6) % 3))
 }
 
 /// The sign the support vertex along `n` takes on axis `k` (as [`Obb::support`] chose it).
@@ -276,48 +302,189 @@ fn face_separated(a: &Obb, b: &Obb, cut: f64) -> bool {
 /// at least `cut`: the bounding spheres' distance or the separating-axis gap, whichever
 /// showed it. A sweep uses the bound to skip poses at which the pair cannot come below `cut`.
 pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> {
+    signed_distance_witnessed(a, b, cut).0
+}
+
+/// The features that realised a signed distance, turned into its direction only where it is
+/// asked for ([`signed_distance_axis`]): the search itself only keeps the least value.
+#[derive(Clone, Copy, Debug)]
+enum Witness {
+    /// The axis of least overlap, from a towards b (overlapping boxes: the depth's
+    /// direction), with its index in [`least_overlap_axis`].
+    Axis(Vector3<f64>, usize),
+    /// A vertex of a, closest to b.
+    VertexOfA(Vector3<f64>),
+    /// A vertex of b, closest to a.
+    VertexOfB(Vector3<f64>),
+    /// An edge of a and an edge of b, closest to each other.
+    Edges([Vector3<f64>; 4]),
+}
+
+/// [`signed_distance_or_bound`] with the features that realised the value (meaningful where
+/// it is `Ok`). The values are the same arithmetic with or without the witness.
+fn signed_distance_witnessed(a: &Obb, b: &Obb, cut: f64) -> (Result<f64, f64>, Witness) {
+    let none = Witness::Axis(Vector3::zeros(), 0);
     let sphere = sphere_bound(a, b);
     if sphere >= cut {
-        return Err(sphere);
+        return (Err(sphere), none);
     }
-    let (overlap, n, edges) = least_overlap_axis(a, b);
+    let (overlap, n, k) = least_overlap_axis(a, b);
+    let edges = cross_edges(k);
     if overlap >= 0.0 {
-        return if -overlap < cut {
+        let v = if -overlap < cut {
             Ok(-overlap)
         } else {
             Err(-overlap)
         };
+        return (v, Witness::Axis(n, k));
     }
     let gap = -overlap;
     if gap >= cut {
-        return Err(gap.max(sphere));
+        return (Err(gap.max(sphere)), none);
     }
     // Any pair of points bounds the distance from above and the gap from below: where the
     // support vertex of one box along the separating axis lies over the other's face, the
     // two meet and that is the distance (the common face-to-vertex case, without the
     // 160 feature pairs).
     let (sa, sb) = (a.support(&n), b.support(&-n));
-    let mut quick = b.point_distance(&sa).min(a.point_distance(&sb));
+    let (da, db) = (b.point_distance(&sa), a.point_distance(&sb));
+    let mut quick = da.min(db);
+    let mut witness = if da <= db {
+        Witness::VertexOfA(sa)
+    } else {
+        Witness::VertexOfB(sb)
+    };
     if let Some((i, j)) = edges {
         // an edge-to-edge axis: the support edges along a_i and b_j
         let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
         let (ca, cb) = (sa - ea * sa_sign(a, i, &n), sb - eb * sa_sign(b, j, &-n));
-        quick = quick.min(segment_distance(
-            &(ca - ea),
-            &(ca + ea),
-            &(cb - eb),
-            &(cb + eb),
-        ));
+        let seg = [ca - ea, ca + ea, cb - eb, cb + eb];
+        let de = segment_distance(&seg[0], &seg[1], &seg[2], &seg[3]);
+        if de < quick {
+            witness = Witness::Edges(seg);
+        }
+        quick = quick.min(de);
     }
     let d = if quick <= gap * (1.0 + 1e-12) + 1e-15 {
         quick
     } else {
-        separated_distance(a, b, &n, gap, quick)
+        let (d, w) = separated_distance(a, b, &n, gap, quick);
+        if let Some(w) = w {
+            witness = w;
+        }
+        d
     };
     if d < cut {
-        Ok(d)
+        (Ok(d), witness)
     } else {
-        Err(d)
+        (Err(d), witness)
+    }
+}
+
+/// Where two boxes' signed distance is realised: the unit direction `n` (from a towards b)
+/// and a point of each box, `q - p` along `n` (apart: the closest points; overlapping: the
+/// deepest points along the axis of least overlap), held in each box's own coordinates
+/// (scaled by its half extents, so a point on a face stays on it as the box grows).
+///
+/// The signed distance is the largest gap of the boxes' projections over all directions, and
+/// it is attained at these points: at first order a change of either box changes it by
+/// `n . (dq - dp)`, the points moving with their boxes (the envelope theorem; the points'
+/// sliding along the closest features is normal to `n`). So [`Contact::gap`] of the moved
+/// boxes minus the contact's own gap, over the move, is the signed distance's derivative
+/// wherever its closest features do not change (docs/model.md Sect. 7: the rows' slopes).
+#[derive(Clone, Copy, Debug)]
+pub struct Contact {
+    /// The signed distance [m].
+    pub distance: f64,
+    /// Unit direction, from a towards b.
+    pub n: Vector3<f64>,
+    pa: Vector3<f64>,
+    pb: Vector3<f64>,
+}
+
+impl Obb {
+    /// `p` in the box's coordinates, scaled by its half extents.
+    fn local(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        let d = p - self.centre;
+        Vector3::from_fn(|k, _| self.axes.column(k).dot(&d) / self.half[k])
+    }
+
+    /// The point at scaled box coordinates `u` ([`Obb::local`]).
+    fn at_local(&self, u: &Vector3<f64>) -> Vector3<f64> {
+        self.centre + self.axes * self.half.component_mul(u)
+    }
+}
+
+impl Contact {
+    /// The gap `n . (q - p)` of the contact's points carried by boxes `a` and `b` (at the
+    /// boxes it was found for, the signed distance up to rounding).
+    pub fn gap(&self, a: &Obb, b: &Obb) -> f64 {
+        self.n.dot(&(b.at_local(&self.pb) - a.at_local(&self.pa)))
+    }
+}
+
+/// The closest points of the lines through p0-p1 and q0-q1 (not parallel).
+fn line_closest(
+    p0: &Vector3<f64>,
+    p1: &Vector3<f64>,
+    q0: &Vector3<f64>,
+    q1: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, b, e) = (d1.dot(&d1), d1.dot(&d2), d2.dot(&d2));
+    let (c, f) = (d1.dot(&r), d2.dot(&r));
+    let denom = a * e - b * b;
+    (
+        p0 + d1 * ((b * f - c * e) / denom),
+        q0 + d2 * ((a * f - b * c) / denom),
+    )
+}
+
+/// The signed distance of two boxes ([`signed_distance`], the same value) with where it is
+/// realised.
+pub fn contact(a: &Obb, b: &Obb) -> Contact {
+    let (v, w) = signed_distance_witnessed(a, b, f64::INFINITY);
+    let distance = v.expect("below infinity");
+    let (p, q, n) = match w {
+        Witness::Axis(n, k) => {
+            // the deepest points: one box's support feature along the axis, the other's
+            // point on the plane of its face (or edge) opposite
+            let (sa, sb) = (a.support(&n), b.support(&-n));
+            let (p, q) = match cross_edges(k) {
+                None if k < 3 => (sb - n * distance, sb),
+                None => (sa, sa + n * distance),
+                Some((i, j)) => {
+                    let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
+                    let (ca, cb) = (sa - ea * sa_sign(a, i, &n), sb - eb * sa_sign(b, j, &-n));
+                    line_closest(&(ca - ea), &(ca + ea), &(cb - eb), &(cb + eb))
+                }
+            };
+            (p, q, n)
+        }
+        w => {
+            let (p, q) = match w {
+                Witness::VertexOfA(p) => (p, b.closest_point(&p)),
+                Witness::VertexOfB(q) => (a.closest_point(&q), q),
+                Witness::Edges(s) => segment_closest(&s[0], &s[1], &s[2], &s[3]),
+                Witness::Axis(..) => unreachable!("matched above"),
+            };
+            let u = q - p;
+            let len = u.norm();
+            // (apart, by the separating axis's gap at least; by less than rounding, the
+            // separating axis is the direction)
+            let n = if len > 0.0 {
+                u / len
+            } else {
+                least_overlap_axis(a, b).1
+            };
+            (p, q, n)
+        }
+    };
+    Contact {
+        distance,
+        n,
+        pa: a.local(&p),
+        pb: b.local(&q),
     }
 }
 
@@ -328,7 +495,13 @@ pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> 
 /// features wholly outside those slabs (by more than a rounding allowance) cannot be closest
 /// and are left out. A vertex that comes within rounding of the gap is the distance (the
 /// gap bounds it from below), as in the caller's quick test.
-fn separated_distance(a: &Obb, b: &Obb, n: &Vector3<f64>, gap: f64, upper: f64) -> f64 {
+fn separated_distance(
+    a: &Obb,
+    b: &Obb,
+    n: &Vector3<f64>,
+    gap: f64,
+    upper: f64,
+) -> (f64, Option<Witness>) {
     let (va, vb) = (a.vertices(), b.vertices());
     let pa: [f64; 8] = std::array::from_fn(|k| n.dot(&va[k]));
     let pb: [f64; 8] = std::array::from_fn(|k| n.dot(&vb[k]));
@@ -340,16 +513,23 @@ fn separated_distance(a: &Obb, b: &Obb, n: &Vector3<f64>, gap: f64, upper: f64) 
     };
     let (in_a, in_b) = slab(upper);
     let mut d = upper;
+    let mut w = None;
     for k in 0..8 {
         if pa[k] >= in_a {
-            d = d.min(b.point_distance(&va[k]));
+            let c = b.point_distance(&va[k]);
+            if c < d {
+                (d, w) = (c, Some(Witness::VertexOfA(va[k])));
+            }
         }
         if pb[k] <= in_b {
-            d = d.min(a.point_distance(&vb[k]));
+            let c = a.point_distance(&vb[k]);
+            if c < d {
+                (d, w) = (c, Some(Witness::VertexOfB(vb[k])));
+            }
         }
     }
     if d <= gap * (1.0 + 1e-12) + 1e-15 {
-        return d;
+        return (d, w);
     }
     let (in_a, in_b) = slab(d);
     // the edges with a point in their box's slab, with their midpoints and half lengths
@@ -374,10 +554,13 @@ fn separated_distance(a: &Obb, b: &Obb, n: &Vector3<f64>, gap: f64, upper: f64) 
             if (qm - pm).norm() - pr - qr >= d {
                 continue;
             }
-            d = d.min(segment_distance(p0, p1, q0, q1));
+            let c = segment_distance(p0, p1, q0, q1);
+            if c < d {
+                (d, w) = (c, Some(Witness::Edges([*p0, *p1, *q0, *q1])));
+            }
         }
     }
-    d
+    (d, w)
 }
 
 /// A lower bound of [`signed_distance`] from the bounding spheres (cheap culling).
@@ -645,6 +828,128 @@ mod tests {
             }
         }
         assert!(checked > 300, "{checked}");
+    }
+
+    /// Closed form: unit cubes 3 apart along x (distance 1) and overlapping by 0.5 (depth
+    /// 0.5). The direction is +x in both; growing a's half extent along x by `e` lowers the
+    /// contact's gap by exactly `e` (the derivative -1 of the distance, and of minus the depth).
+    #[test]
+    fn contact_of_parallel_faces() {
+        for (offset, s) in [(3.0, 1.0), (1.5, -0.5)] {
+            let (a, b) = (cube([0.0; 3], 1.0), cube([offset, 0.2, -0.1], 1.0));
+            let c = contact(&a, &b);
+            assert!((c.distance - s).abs() < 1e-15, "{}", c.distance);
+            assert!((c.n - Vector3::x()).norm() < 1e-15, "{}", c.n);
+            let mut grown = a;
+            grown.half[0] += 1e-3;
+            let slope = (c.gap(&grown, &b) - c.gap(&a, &b)) / 1e-3;
+            assert!((slope + 1.0).abs() < 1e-12, "{slope}");
+        }
+    }
+
+    /// The contact's points realise the signed distance (their gap along its direction is
+    /// the value, to 1e-12 m), and the value is the largest projection gap over all
+    /// directions: 200 random directions never separate the boxes by more (apart: by more
+    /// than their distance; overlapping: by less than their depth), for 300 random pairs.
+    #[test]
+    fn contact_realises_the_largest_gap() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let proj = |o: &Obb, n: &Vector3<f64>| {
+            (0..3)
+                .map(|k| o.half[k] * o.axes.column(k).dot(n).abs())
+                .sum::<f64>()
+        };
+        let (mut apart, mut overlapping) = (0, 0);
+        for case in 0..300 {
+            let (a, b) = (random_box(&mut rng), random_box(&mut rng));
+            let c = contact(&a, &b);
+            assert_eq!(c.distance.to_bits(), signed_distance(&a, &b).to_bits());
+            assert!((c.n.norm() - 1.0).abs() < 1e-12);
+            let g = c.gap(&a, &b);
+            assert!(
+                (g - c.distance).abs() < 1e-12,
+                "case {case}: gap {g} vs {}",
+                c.distance
+            );
+            for _ in 0..200 {
+                let m = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize();
+                let gap = m.dot(&(b.centre - a.centre)) - proj(&a, &m) - proj(&b, &m);
+                assert!(gap <= c.distance + 1e-12, "case {case}");
+            }
+            if c.distance > 0.0 {
+                apart += 1;
+            } else {
+                overlapping += 1;
+            }
+        }
+        assert!(
+            apart > 50 && overlapping > 50,
+            "{apart} apart, {overlapping} overlapping"
+        );
+    }
+
+    /// The envelope theorem on random pairs: the contact's gap, its points carried by the
+    /// moved boxes, changes as the signed distance does. Each box is moved, turned and
+    /// resized along a random direction of its 9 parameters; the slope is compared with a
+    /// central difference of the exact signed distance (step 1e-6, tolerance 1e-5 of the
+    /// motion's size), where the two one-sided differences agree (no kink between them: a
+    /// change of the closest features).
+    #[test]
+    fn the_contact_gap_has_the_signed_distance_slope() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let (mut apart, mut overlapping) = (0, 0);
+        for case in 0..300 {
+            let (a, b) = (random_box(&mut rng), random_box(&mut rng));
+            let mut r = |k: f64| {
+                Vector3::new(
+                    rng.random_range(-k..k),
+                    rng.random_range(-k..k),
+                    rng.random_range(-k..k),
+                )
+            };
+            let (ta, wa, ha) = (r(1.0), r(1.0), r(0.5));
+            let (tb, wb, hb) = (r(1.0), r(1.0), r(0.5));
+            let at = |o: &Obb, t: &Vector3<f64>, w: &Vector3<f64>, h: &Vector3<f64>, e: f64| Obb {
+                centre: o.centre + t * e,
+                axes: *Rotation3::from_scaled_axis(w * e).matrix() * o.axes,
+                half: o.half + h * e,
+            };
+            let moved = |e: f64| (at(&a, &ta, &wa, &ha, e), at(&b, &tb, &wb, &hb, e));
+            let s = |e: f64| {
+                let (a, b) = moved(e);
+                signed_distance(&a, &b)
+            };
+            let step = 1e-6;
+            let (fwd, bwd) = ((s(step) - s(0.0)) / step, (s(0.0) - s(-step)) / step);
+            if (fwd - bwd).abs() > 1e-5 {
+                continue; // a kink within the step
+            }
+            let c = contact(&a, &b);
+            let h = 1e-7;
+            let (ah, bh) = moved(h);
+            let slope = (c.gap(&ah, &bh) - c.gap(&a, &b)) / h;
+            assert!(
+                (slope - 0.5 * (fwd + bwd)).abs() < 1e-5,
+                "case {case} (distance {}): {slope} vs {fwd} / {bwd}",
+                c.distance
+            );
+            if c.distance > 0.0 {
+                apart += 1;
+            } else {
+                overlapping += 1;
+            }
+        }
+        assert!(
+            apart > 150 && overlapping > 40,
+            "{apart} apart, {overlapping} overlapping"
+        );
     }
 
     /// Replacing a box by another changes its signed distance to a third by at most their
