@@ -470,9 +470,9 @@ pub fn contact(a: &Obb, b: &Obb) -> Contact {
             };
             let u = q - p;
             let len = u.norm();
-            // (apart, by the separating axis's gap at least; by less than rounding, the
-            // separating axis is the direction)
-            let n = if len > 0.0 {
+            // (apart, by the separating axis's gap at least; by less than rounding, where the
+            // points' difference is rounding noise, the separating axis is the direction)
+            let n = if len > 1e-12 * (a.radius() + b.radius()) {
                 u / len
             } else {
                 least_overlap_axis(a, b).1
