@@ -794,22 +794,29 @@ mod tests {
         assert!(p.with_executor(Executor::tuned()).executor.spins());
     }
 
+    /// The optimise study's problem (the tests' designs are its start moved to bounds).
+    fn optimise_problem() -> KedProblem {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/optimise.toml");
+        KedProblem::from_study(&Study::load(&path).unwrap())
+    }
+
+    /// The study's start with variable `name` at its upper bound.
+    fn at_upper(p: &KedProblem, name: &str) -> Vec<f64> {
+        let mut x = p.start();
+        let k = p.keys.iter().position(|n| *n == name).unwrap();
+        x[k] = p.upper()[k];
+        x
+    }
+
     /// The feasibility test's memo answers for the rows learnt so far: after more rows are
     /// learnt, a point is tested against them, not answered from before (and the answer is
     /// the first row below the tolerance, as the rows' values give it).
     #[test]
     fn the_violation_memo_follows_the_learnt_rows() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/optimise.toml");
-        let p = KedProblem::from_study(&Study::load(&path).unwrap());
-        let at_bound = |name: &str, upper: bool| {
-            let mut x = p.start();
-            let k = p.keys.iter().position(|n| *n == name).unwrap();
-            x[k] = if upper { p.upper()[k] } else { p.lower()[k] };
-            x
-        };
+        let p = optimise_problem();
         // A's base at its deepest runs into B's long sides (by 4 mm); the crossbar at its
         // deepest into B's short sides (by 1 mm), with A's base clear
-        let (base, cross) = (at_bound("a_base.h", true), at_bound("a_cross.h", true));
+        let (base, cross) = (at_upper(&p, "a_base.h"), at_upper(&p, "a_cross.h"));
         assert!(
             p.explicit_check(&base).is_err(),
             "the test design must collide"
@@ -840,11 +847,8 @@ mod tests {
     /// of the closest features within the step), at that design and at the study's start.
     #[test]
     fn clearance_rows_images_and_slopes() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/optimise.toml");
-        let p = KedProblem::from_study(&Study::load(&path).unwrap());
-        let mut x = p.start();
-        let k = p.keys.iter().position(|n| *n == "a_base.h").unwrap();
-        x[k] = p.upper()[k];
+        let p = optimise_problem();
+        let x = at_upper(&p, "a_base.h");
         assert!(
             p.explicit_check(&x).is_err(),
             "the test design must collide"

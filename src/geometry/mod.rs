@@ -243,6 +243,22 @@ fn cross_edges(k: usize) -> Option<(usize, usize)> {
     (k >= 6).then(|| ((k - 6) / 3, (k - 6) % 3))
 }
 
+/// For the cross axis `n` of edges `(i, j)` (from a towards b), the support edges along a_i
+/// and b_j: the ends of a's edge through its support vertex `sa` along `n`, then of b's
+/// through `sb` along `-n`.
+fn support_edges(
+    a: &Obb,
+    b: &Obb,
+    n: &Vector3<f64>,
+    (i, j): (usize, usize),
+    sa: &Vector3<f64>,
+    sb: &Vector3<f64>,
+) -> [Vector3<f64>; 4] {
+    let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
+    let (ca, cb) = (sa - ea * sa_sign(a, i, n), sb - eb * sa_sign(b, j, &-n));
+    [ca - ea, ca + ea, cb - eb, cb + eb]
+}
+
 /// The sign the support vertex along `n` takes on axis `k` (as [`Obb::support`] chose it).
 fn sa_sign(o: &Obb, k: usize, n: &Vector3<f64>) -> f64 {
     if o.axes.column(k).dot(n) >= 0.0 {
@@ -306,7 +322,7 @@ pub fn signed_distance_or_bound(a: &Obb, b: &Obb, cut: f64) -> Result<f64, f64> 
 }
 
 /// The features that realised a signed distance, turned into its direction only where it is
-/// asked for ([`signed_distance_axis`]): the search itself only keeps the least value.
+/// asked for ([`contact`]): the search itself only keeps the least value.
 #[derive(Clone, Copy, Debug)]
 enum Witness {
     /// The axis of least overlap, from a towards b (overlapping boxes: the depth's
@@ -355,10 +371,7 @@ fn signed_distance_witnessed(a: &Obb, b: &Obb, cut: f64) -> (Result<f64, f64>, W
         Witness::VertexOfB(sb)
     };
     if let Some((i, j)) = edges {
-        // an edge-to-edge axis: the support edges along a_i and b_j
-        let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
-        let (ca, cb) = (sa - ea * sa_sign(a, i, &n), sb - eb * sa_sign(b, j, &-n));
-        let seg = [ca - ea, ca + ea, cb - eb, cb + eb];
+        let seg = support_edges(a, b, &n, (i, j), &sa, &sb);
         let de = segment_distance(&seg[0], &seg[1], &seg[2], &seg[3]);
         if de < quick {
             witness = Witness::Edges(seg);
@@ -453,10 +466,9 @@ pub fn contact(a: &Obb, b: &Obb) -> Contact {
             let (p, q) = match cross_edges(k) {
                 None if k < 3 => (sb - n * distance, sb),
                 None => (sa, sa + n * distance),
-                Some((i, j)) => {
-                    let (ea, eb) = (a.axes.column(i) * a.half[i], b.axes.column(j) * b.half[j]);
-                    let (ca, cb) = (sa - ea * sa_sign(a, i, &n), sb - eb * sa_sign(b, j, &-n));
-                    line_closest(&(ca - ea), &(ca + ea), &(cb - eb), &(cb + eb))
+                Some(e) => {
+                    let s = support_edges(a, b, &n, e, &sa, &sb);
+                    line_closest(&s[0], &s[1], &s[2], &s[3])
                 }
             };
             (p, q, n)
