@@ -2,7 +2,9 @@
 //! clearance_replay -- STUDY HISTORY.csv [repeats]` runs the exact workspace test on every
 //! design of a run's history (in its order, on one thread, each repeat with nothing memoised)
 //! and then the rows the solver asks for, and prints the medians. Run it under
-//! `perf record` to see where the clearance's time goes.
+//! `perf record` to see where the clearance's time goes. With `THRASH=1` each test starts
+//! with a cold cache (4 MB written between tests), as in a run where the FE solves come
+//! between them (measured: +17 % a test).
 
 use kedopt::optim::Problem;
 
@@ -38,15 +40,23 @@ fn main() {
     let mut refused = 0;
     for _ in 0..repeats {
         let problem = kedopt::ked::KedProblem::from_study(&study);
-        let t0 = std::time::Instant::now();
+        let thrash = std::env::var("THRASH").is_ok();
+        let mut junk = vec![0u8; 4 << 20];
+        let mut spent = 0.0;
         refused = 0;
         for x in &xs {
+            if thrash {
+                for (i, b) in junk.iter_mut().enumerate() { *b = b.wrapping_add(i as u8); }
+                std::hint::black_box(&junk);
+            }
+            let t0 = std::time::Instant::now();
             let d = problem.design(x);
             if d.check_geometry().is_ok() && problem.clearance.check(x, &d).is_err() {
                 refused += 1;
             }
+            spent += t0.elapsed().as_secs_f64();
         }
-        test.push(t0.elapsed().as_secs_f64());
+        test.push(spent);
         let t1 = std::time::Instant::now();
         for x in &xs {
             std::hint::black_box(problem.explicit_values(x));

@@ -52,7 +52,7 @@ pub struct ClearanceConstraint {
     pub floor: f64,
     pub search: ClearanceSearch,
     /// (pair, pose) rows, in the order learnt.
-    critical: Mutex<Vec<CriticalRow>>,
+    critical: Mutex<Arc<Vec<CriticalRow>>>,
     /// Solids of some design whose members the rows replace by their own design's (only the
     /// rows' members are built at each point).
     scratch: Solids,
@@ -138,7 +138,7 @@ impl ClearanceConstraint {
         ClearanceConstraint {
             floor,
             search,
-            critical: Mutex::new(Vec::new()),
+            critical: Mutex::new(Arc::new(Vec::new())),
             scratch: Solids::new(&Design::default()),
             movers: Mutex::new(None),
             memo: Arc::new(Mutex::new(HashMap::new())),
@@ -158,7 +158,7 @@ impl ClearanceConstraint {
         ClearanceConstraint {
             floor: self.floor,
             search: self.search.clone(),
-            critical: Mutex::new(Vec::new()),
+            critical: Mutex::new(Arc::new(Vec::new())),
             scratch: self.scratch.clone(),
             movers: Mutex::new(None),
             memo: self.memo.clone(),
@@ -175,16 +175,17 @@ impl ClearanceConstraint {
     #[cfg(test)]
     fn without_images(&self) -> Self {
         let c = self.fresh();
-        *c.critical.lock().unwrap() = self
-            .critical
-            .lock()
-            .unwrap()
-            .iter()
-            .map(|r| CriticalRow {
-                image_of: None,
-                ..r.clone()
-            })
-            .collect();
+        *c.critical.lock().unwrap() = Arc::new(
+            self.critical
+                .lock()
+                .unwrap()
+                .iter()
+                .map(|r| CriticalRow {
+                    image_of: None,
+                    ..r.clone()
+                })
+                .collect(),
+        );
         c
     }
 
@@ -272,7 +273,9 @@ impl ClearanceConstraint {
 
     fn learn(&self, x: &[f64], design: &Design) {
         let m = self.refined(x, design);
-        let mut crit = self.critical.lock().expect("rows");
+        let mut guard = self.critical.lock().expect("rows");
+        // (a snapshot held by a row evaluation meanwhile keeps its own copy)
+        let crit = Arc::make_mut(&mut guard);
         for p in m
             .iter()
             .filter(|p| p.refined && p.clearance < self.floor + ROW_BAND)
@@ -355,7 +358,7 @@ impl ClearanceConstraint {
     ) -> Vec<ExplicitRow> {
         let key = crate::optim::evaluator::cache_key(x);
         // one snapshot of the learnt rows serves the memo's key and the rows themselves
-        let crit = self.critical.lock().expect("rows").clone();
+        let crit = Arc::clone(&self.critical.lock().expect("rows"));
         let learnt = crit.len();
         if let Some(hit) = self
             .row_memo
@@ -378,7 +381,7 @@ impl ClearanceConstraint {
     }
     fn rows_inner(
         &self,
-        crit: Vec<CriticalRow>,
+        crit: Arc<Vec<CriticalRow>>,
         x: &[f64],
         design: &Design,
         keys: &[&'static str],
@@ -468,14 +471,19 @@ impl ClearanceConstraint {
             }
             m.as_ref().expect("just set").1.clone()
         };
+        // one scratch design and one scratch set of solids serve every variable: a variable's
+        // step is undone before the next, and each step rebuilds the same members
+        let mut dp = design.clone();
+        let mut sp = solids.clone();
         for (i, k) in keys.iter().enumerate() {
             if !members.iter().any(|&m| movers[i][m]) {
                 continue; // moves none of the rows' members: no slope
             }
             let h = 1e-7;
-            let mut dp = design.clone();
+            let v0 = dp.get(k).expect("known key");
             dp.set(k, x[i] + h).expect("known key");
-            let sp = solids.with_members_of(&dp, &members);
+            sp.set_members_of(&dp, &members);
+            dp.set(k, v0).expect("known key");
             // a variable moves only some members (and the links with their joints): rows of
             // pairs it leaves alone have no slope in it
             let mut moved = [false; 23];

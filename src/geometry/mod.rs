@@ -173,10 +173,13 @@ fn segment_closest(
 /// bound of the distance), with that axis (unit, from a towards b).
 #[cfg(test)]
 fn least_overlap(a: &Obb, b: &Obb) -> f64 {
-    least_overlap_axis(a, b).0
+    least_overlap_axis(a, b, f64::INFINITY).0
 }
 
-fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, usize) {
+/// [`least_overlap`] with its axis; once the face normals show a gap of at least `enough`,
+/// the cross axes are not tried (the gap found is then a lower bound of the distance that is
+/// at least `enough`, which is all a caller with a cut at `enough` needs).
+fn least_overlap_axis(a: &Obb, b: &Obb, enough: f64) -> (f64, usize) {
     // In a's frame (Gottschalk et al.): r[i][j] = a_i . b_j, t the centres' offset. Each
     // axis's overlap is a few products of these; the cross axes are normalised by
     // |a_i x b_j| = sqrt(1 - r_ij^2).
@@ -193,13 +196,13 @@ fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, usize) {
     }
     let t = [ac[0].dot(&tw), ac[1].dot(&tw), ac[2].dot(&tw)];
     let (ha, hb) = (a.half, b.half);
-    // best: (overlap, which axis: 0..3 a's, 3..6 b's, 6.. cross i*3+j, sign of t along it)
-    let mut best = (f64::INFINITY, 0usize, 1.0f64);
+    // best: (overlap, which axis: 0..3 a's, 3..6 b's, 6.. cross i*3+j)
+    let mut best = (f64::INFINITY, 0usize);
     for i in 0..3 {
         let rb = hb[0] * ar[i][0] + hb[1] * ar[i][1] + hb[2] * ar[i][2];
         let o = ha[i] + rb - t[i].abs();
         if o < best.0 {
-            best = (o, i, t[i].signum());
+            best = (o, i);
         }
     }
     for j in 0..3 {
@@ -207,35 +210,44 @@ fn least_overlap_axis(a: &Obb, b: &Obb) -> (f64, Vector3<f64>, usize) {
         let tj = t[0] * r[0][j] + t[1] * r[1][j] + t[2] * r[2][j];
         let o = ra + hb[j] - tj.abs();
         if o < best.0 {
-            best = (o, 3 + j, tj.signum());
+            best = (o, 3 + j);
         }
     }
-    for i in 0..3 {
-        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
-        for j in 0..3 {
-            let len = (1.0 - r[i][j] * r[i][j]).max(0.0).sqrt();
-            if len < 1e-9 {
-                continue; // parallel edges: the face normals already cover this direction
-            }
-            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
-            let ra = ha[i1] * ar[i2][j] + ha[i2] * ar[i1][j];
-            let rb = hb[j1] * ar[i][j2] + hb[j2] * ar[i][j1];
-            let tl = t[i2] * r[i1][j] - t[i1] * r[i2][j];
-            let o = (ra + rb - tl.abs()) / len;
-            if o < best.0 {
-                best = (o, 6 + 3 * i + j, tl.signum());
+    if best.0 > -enough {
+        for i in 0..3 {
+            let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+            for j in 0..3 {
+                let len = (1.0 - r[i][j] * r[i][j]).max(0.0).sqrt();
+                if len < 1e-9 {
+                    continue; // parallel edges: the face normals already cover this direction
+                }
+                let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+                let ra = ha[i1] * ar[i2][j] + ha[i2] * ar[i1][j];
+                let rb = hb[j1] * ar[i][j2] + hb[j2] * ar[i][j1];
+                let tl = t[i2] * r[i1][j] - t[i1] * r[i2][j];
+                let o = (ra + rb - tl.abs()) / len;
+                if o < best.0 {
+                    best = (o, 6 + 3 * i + j);
+                }
             }
         }
     }
-    let (o, k, _) = best;
+    best
+}
+
+/// The unit direction of candidate axis `k` of [`least_overlap_axis`], from a towards b.
+fn axis_direction(a: &Obb, b: &Obb, k: usize) -> Vector3<f64> {
     let n = match k {
-        0..=2 => ac[k].into_owned(),
-        3..=5 => bc[k - 3].into_owned(),
-        _ => ac[(k - 6) / 3].cross(&bc[(k - 6) % 3]).normalize(),
+        0..=2 => a.axes.column(k).into_owned(),
+        3..=5 => b.axes.column(k - 3).into_owned(),
+        _ => a.axes.column((k - 6) / 3).cross(&b.axes.column((k - 6) % 3)).normalize(),
     };
     // orient from a towards b
-    let n = if n.dot(&tw) < 0.0 { -n } else { n };
-    (o, n, k)
+    if n.dot(&(b.centre - a.centre)) < 0.0 {
+        -n
+    } else {
+        n
+    }
 }
 
 /// The edge directions `(i of a, j of b)` of a cross axis of [`least_overlap_axis`].
@@ -350,9 +362,10 @@ fn signed_distance_witnessed(a: &Obb, b: &Obb, cut: f64) -> (Result<f64, f64>, W
     if sphere >= cut {
         return (Err(sphere), none);
     }
-    let (overlap, n, k) = least_overlap_axis(a, b);
+    let (overlap, k) = least_overlap_axis(a, b, cut);
     let edges = cross_edges(k);
     if overlap >= 0.0 {
+        let n = axis_direction(a, b, k);
         let v = if -overlap < cut {
             Ok(-overlap)
         } else {
@@ -364,6 +377,7 @@ fn signed_distance_witnessed(a: &Obb, b: &Obb, cut: f64) -> (Result<f64, f64>, W
     if gap >= cut {
         return (Err(gap.max(sphere)), none);
     }
+    let n = axis_direction(a, b, k);
     // Any pair of points bounds the distance from above and the gap from below: where the
     // support vertex of one box along the separating axis lies over the other's face, the
     // two meet and that is the distance (the common face-to-vertex case, without the
@@ -507,7 +521,7 @@ fn contact_of(a: &Obb, b: &Obb, distance: f64, w: Witness) -> Contact {
             let n = if len > 1e-12 * (a.radius() + b.radius()) {
                 u / len
             } else {
-                least_overlap_axis(a, b).1
+                axis_direction(a, b, least_overlap_axis(a, b, f64::INFINITY).1)
             };
             (p, q, n)
         }

@@ -254,14 +254,20 @@ impl Solids {
     /// those alone.
     pub fn with_members_of(&self, d: &Design, ms: &[usize]) -> Solids {
         let mut s = self.clone();
+        s.set_members_of(d, ms);
+        s
+    }
+
+    /// In place, [`Self::with_members_of`]: the members `ms` (and the links' joint points) of
+    /// design `d` (a scratch copy reused over many designs costs no copy of the others).
+    pub fn set_members_of(&mut self, d: &Design, ms: &[usize]) {
         let nodes = Nodes::of(d);
         for &m in ms {
             if let Component::Link(i) = component(m) {
-                s.b_home[(i - 1) as usize] = nodes.joints[(i - 1) as usize];
+                self.b_home[(i - 1) as usize] = nodes.joints[(i - 1) as usize];
             }
-            s.home[m] = Self::member_home(d, m, &nodes);
+            self.home[m] = Self::member_home(d, m, &nodes);
         }
-        s
     }
 
     /// The rigid motion of member `m` at a pose, from the two rotations.
