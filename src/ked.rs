@@ -39,6 +39,65 @@ pub struct KedProblem {
     /// `[optimise] min_clearance_m`: the members' clearance over the continuous workspace
     /// (docs/model.md Sect. 7), an explicit constraint of the design.
     pub clearance: Arc<ClearanceConstraint>,
+    /// `[optimise] f1_min_hz` and `stiffness_min_n_per_um`: floors at every pose, the
+    /// evaluation's black-box constraints ([`Floors`]).
+    pub floors: Floors,
+}
+
+/// Floors at every grid pose, checked by the evaluation itself (black-box constraints,
+/// `optim::EvalOutcome::Ok`): a design is feasible only if f1 >= `f1_min_hz` and the least
+/// lateral stiffness at the tool >= `stiffness_min_n_per_um` at every pose. Their values are
+/// relative, `value / floor - 1`, pose-major: at pose p, the frequency floor's then the
+/// stiffness floor's (each where set).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Floors {
+    pub f1_min_hz: Option<f64>,
+    pub stiffness_min_n_per_um: Option<f64>,
+    /// The tool point the stiffness is taken at (`[stiffness]`).
+    pub load: crate::analysis::ToolLoad,
+}
+
+impl Floors {
+    /// Floors per pose (0, 1 or 2).
+    pub fn per_pose(&self) -> usize {
+        self.f1_min_hz.is_some() as usize + self.stiffness_min_n_per_um.is_some() as usize
+    }
+
+    /// The constraint values of a design with f1 `f1[p]` and stiffness `k[p]` at pose p.
+    pub fn values(&self, f1: &[f64], k: &[f64]) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.per_pose() * f1.len());
+        for p in 0..f1.len() {
+            if let Some(f) = self.f1_min_hz {
+                out.push(f1[p] / f - 1.0);
+            }
+            if let (Some(s), Some(kp)) = (self.stiffness_min_n_per_um, k.get(p)) {
+                out.push(kp / s - 1.0);
+            }
+        }
+        out
+    }
+
+    /// Which floor and pose constraint value `k` is.
+    pub fn name(&self, k: usize, poses: &[Pose]) -> String {
+        let n = self.per_pose().max(1);
+        let (p, j) = (k / n, k % n);
+        let what = if self.f1_min_hz.is_some() && j == 0 {
+            format!("f1 floor {:.3} Hz", self.f1_min_hz.unwrap_or(0.0))
+        } else {
+            format!(
+                "stiffness floor {:.3} N/um",
+                self.stiffness_min_n_per_um.unwrap_or(0.0)
+            )
+        };
+        match poses.get(p) {
+            Some(q) => format!(
+                "{what} at pose {p} (theta1 = {:.2} deg, theta2 = {:.2} deg), value / floor - 1",
+                q.theta1.to_degrees(),
+                q.theta2.to_degrees()
+            ),
+            None => format!("{what} at pose {p}, value / floor - 1"),
+        }
+    }
 }
 
 /// The clearance over the continuous workspace as an explicit, semi-infinite constraint:
@@ -591,7 +650,17 @@ impl KedProblem {
                 o.min_clearance_m,
                 ClearanceSearch::new(&study.workspace),
             )),
+            floors: Floors {
+                f1_min_hz: o.f1_min_hz,
+                stiffness_min_n_per_um: o.stiffness_min_n_per_um,
+                load: study.tool_load(),
+            },
         }
+    }
+
+    /// The black-box constraint values of a record of a run with `poses` poses.
+    pub fn constraint_count(&self, poses: usize) -> usize {
+        self.floors.per_pose() * poses
     }
 
     /// The problem with a clearance constraint that has learnt nothing yet
@@ -782,11 +851,28 @@ impl Problem for KedProblem {
         let d = self.design(x);
         // f1 and f2: where the two lowest modes of a pose cross, f1 has a kink that the
         // solver models through the pair (docs/optimiser.md); f2 costs about 3 % more.
-        match workspace_frequencies_on(&self.executor, &d, &self.poses, self.model, 2) {
-            Ok(f) => EvalOutcome::Ok {
-                per_pose: f.iter().map(|v| v[0]).collect(),
-                second: f.iter().map(|v| v[1]).collect(),
-            },
+        let analysed = if self.floors.stiffness_min_n_per_um.is_some() {
+            crate::analysis::workspace_frequencies_and_stiffness_on(
+                &self.executor,
+                &d,
+                &self.poses,
+                self.model,
+                2,
+                &self.floors.load,
+            )
+        } else {
+            workspace_frequencies_on(&self.executor, &d, &self.poses, self.model, 2)
+                .map(|f| (f, vec![]))
+        };
+        match analysed {
+            Ok((f, k)) => {
+                let f1: Vec<f64> = f.iter().map(|v| v[0]).collect();
+                EvalOutcome::Ok {
+                    constraints: self.floors.values(&f1, &k),
+                    per_pose: f1,
+                    second: f.iter().map(|v| v[1]).collect(),
+                }
+            }
             Err(e) => EvalOutcome::Failed {
                 reason: e.to_string(),
             },
@@ -794,6 +880,9 @@ impl Problem for KedProblem {
     }
     fn aggregate(&self) -> Aggregate {
         self.aggregate
+    }
+    fn constraint_name(&self, k: usize) -> String {
+        self.floors.name(k, &self.poses)
     }
 }
 

@@ -53,6 +53,49 @@ pub fn workspace_frequencies_on(
     chains_on(exec, setup, poses, nev, WARM_CHAIN)
 }
 
+/// [`workspace_frequencies_on`] and the least lateral stiffness at the tool [N/um] at every
+/// pose, on one model: each chain's frequencies as there (the same bits), then each of its
+/// poses' static solve (a stiffness floor's values, `[optimise] stiffness_min_n_per_um`).
+pub fn workspace_frequencies_and_stiffness_on(
+    exec: &Executor,
+    design: &Design,
+    poses: &[Pose],
+    model: impl Into<ModelSpec>,
+    nev: usize,
+    load: &ToolLoad,
+) -> Result<(Vec<Vec<f64>>, Vec<f64>), AnalysisError> {
+    init_threads();
+    design.check_geometry()?;
+    let model = model.into();
+    let chain = WARM_CHAIN;
+    let work: Vec<&[Pose]> = poses.chunks(chain).collect();
+    let mut run = exec.design(work.len());
+    let fast = FastModel::for_modes(design, model, nev)?;
+    run.ready();
+    let fast = &fast;
+    let chains = run.map(&costly_first(&work), |s: &mut Option<PoseSession>, i| {
+        let s = s.get_or_insert_with(|| fast.session());
+        s.reset();
+        let f = work[i]
+            .iter()
+            .map(|&p| s.frequencies(p, nev, chain > 1))
+            .collect::<Result<Vec<_>, _>>()?;
+        let k = work[i]
+            .iter()
+            .map(|&p| s.stiffness(p, load).map(|t| t.k_n_per_um.lateral_min))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok::<_, AnalysisError>((f, k))
+    });
+    let chains: Vec<(Vec<Vec<f64>>, Vec<f64>)> = chains.into_iter().collect::<Result<_, _>>()?;
+    let mut f = Vec::with_capacity(poses.len());
+    let mut k = Vec::with_capacity(poses.len());
+    for (cf, ck) in chains {
+        f.extend(cf);
+        k.extend(ck);
+    }
+    Ok((f, k))
+}
+
 /// As [`workspace_frequencies`] for a prepared model and a chosen chain length (1: no warm
 /// start).
 pub fn model_frequencies(

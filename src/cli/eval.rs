@@ -152,13 +152,37 @@ pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
     let clearance = inner.least_clearance(&xs).map(|p| p.clearance);
     let clear_ok = inner.explicit_check(&xs).is_ok();
     match inner.evaluate(&xs) {
-        EvalOutcome::Ok { per_pose, .. } => {
+        EvalOutcome::Ok {
+            per_pose,
+            constraints,
+            ..
+        } => {
             let obj = problem.aggregate.apply(&per_pose);
+            // the floors (black-box constraints): the first broken one named, the per-pose
+            // lateral stiffness given back with a stiffness floor (value = (c + 1) floor)
+            let floor_broken = constraints
+                .iter()
+                .position(|&c| c < 0.0)
+                .map(|k| format!("{} = {:.6} < 0", inner.constraint_name(k), constraints[k]));
+            let violation = match (violation, &floor_broken) {
+                (Value::Null, Some(f)) => Value::String(f.clone()),
+                (Value::String(v), Some(f)) => Value::String(format!("{v}; {f}")),
+                (v, None) => v,
+                (v, Some(_)) => v,
+            };
+            let per = inner.floors.per_pose();
+            let stiffness: Option<Vec<f64>> = inner.floors.stiffness_min_n_per_um.map(|s| {
+                let j = usize::from(inner.floors.f1_min_hz.is_some());
+                (0..per_pose.len())
+                    .map(|p| (constraints[p * per + j] + 1.0) * s)
+                    .collect()
+            });
             json!({
                 "objective": obj,
                 "mass_kg": mass,
-                "feasible": obj.is_some() && mass <= problem.mass_max * (1.0 + 1e-12) && in_bounds && lin_ok && clear_ok,
+                "feasible": obj.is_some() && mass <= problem.mass_max * (1.0 + 1e-12) && in_bounds && lin_ok && clear_ok && floor_broken.is_none(),
                 "f1_hz": per_pose,
+                "stiffness_lateral_min_n_per_um": stiffness,
                 "error": null,
                 "violation": violation,
                 "clearance_m": clearance,

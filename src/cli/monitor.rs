@@ -128,6 +128,7 @@ pub fn open_history(
     dir: &Path,
     names: &[String],
     poses: usize,
+    constraints: usize,
     resume: bool,
     fingerprint: &str,
 ) -> Result<(Vec<(usize, Record)>, HistoryWriter), CliError> {
@@ -152,7 +153,7 @@ pub fn open_history(
                 if old.trim().is_empty() { "unknown" } else { &old.trim()[..12.min(old.trim().len())] }
             )));
         }
-        let rep = history::read(&path, names, poses).map_err(CliError::Usage)?;
+        let rep = history::read(&path, names, poses, constraints).map_err(CliError::Usage)?;
         for w in &rep.warnings {
             eprintln!("{w}");
         }
@@ -163,7 +164,7 @@ pub fn open_history(
             rep.records.len(),
             path.display()
         );
-        let w = HistoryWriter::append(&path, poses)
+        let w = HistoryWriter::append(&path, poses, constraints)
             .map_err(|e| CliError::Runtime(format!("cannot append to {}: {e}", path.display())))?;
         Ok((rep.records, w))
     } else {
@@ -184,7 +185,7 @@ pub fn open_history(
         }
         write_atomic(&stamp, fingerprint.as_bytes())
             .map_err(|e| CliError::Runtime(format!("cannot write {}: {e}", stamp.display())))?;
-        let w = HistoryWriter::create(&path, names, poses)
+        let w = HistoryWriter::create(&path, names, poses, constraints)
             .map_err(|e| CliError::Runtime(format!("cannot write {}: {e}", path.display())))?;
         Ok((vec![], w))
     }
@@ -241,8 +242,20 @@ impl<'a> CliMonitor<'a> {
 }
 
 impl Monitor for CliMonitor<'_> {
-    fn open(&self, variables: &[String], poses: usize) -> Result<Vec<(usize, Record)>, RunError> {
-        let (replayed, w) = open_history(self.dir, variables, poses, self.resume, self.fingerprint)
+    fn open(
+        &self,
+        variables: &[String],
+        poses: usize,
+        constraints: usize,
+    ) -> Result<Vec<(usize, Record)>, RunError> {
+        let (replayed, w) = open_history(
+            self.dir,
+            variables,
+            poses,
+            constraints,
+            self.resume,
+            self.fingerprint,
+        )
             .map_err(|e| match e {
                 CliError::Usage(m) => RunError::Study(m),
                 CliError::Runtime(m) => RunError::Failed(m),

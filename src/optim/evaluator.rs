@@ -42,6 +42,10 @@ pub const LINEAR_TOL: f64 = 1e-10;
 /// clearance, in metres: a nanometre).
 pub const EXPLICIT_TOL: f64 = 1e-9;
 
+/// Tolerance on the black box's own constraints ([`EvalOutcome::Ok`]): `c_k >= -BLACK_BOX_TOL`
+/// (strict: a floor holds at every pose to the last bit, as the reports state it).
+pub const BLACK_BOX_TOL: f64 = 0.0;
+
 /// One design in the history.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Record {
@@ -66,6 +70,10 @@ pub struct Record {
     /// after [`SCREENED_PREFIX`] (the text history.csv keeps).
     #[serde(default)]
     pub screened: bool,
+    /// The black box's own constraint values `c_k >= 0` ([`EvalOutcome::Ok`]), empty if the
+    /// problem has none.
+    #[serde(default)]
+    pub constraints: Vec<f64>,
 }
 
 impl Record {
@@ -306,7 +314,9 @@ impl<'a> Evaluator<'a> {
     /// evaluated or failed are returned unchanged.
     pub fn judge(&self, mut r: Record) -> Record {
         if r.was_evaluated() && r.error.is_none() && r.objective.is_some() {
-            r.violation = self.exact_violation(&r.x);
+            r.violation = self
+                .exact_violation(&r.x)
+                .or_else(|| self.black_box_violation(&r.constraints));
             r.feasible = r.violation.is_none();
         }
         r
@@ -524,6 +534,7 @@ impl<'a> Evaluator<'a> {
                         second: vec![],
                         violation: None,
                         screened: true,
+                        constraints: vec![],
                     };
                     self.push(rec)
                 }
@@ -536,23 +547,36 @@ impl<'a> Evaluator<'a> {
 
     fn make_record(&self, x: &[f64], solver: &str, outcome: EvalOutcome, wall: f64) -> Record {
         let mass = self.problem.mass(x);
-        let (objective, per_pose, second, error) = match outcome {
-            EvalOutcome::Ok { per_pose, second } => match self.aggregate.apply(&per_pose) {
+        let (objective, per_pose, second, constraints, error) = match outcome {
+            EvalOutcome::Ok {
+                per_pose,
+                second,
+                constraints,
+            } => match self.aggregate.apply(&per_pose) {
+                Some(_) if !constraints.iter().all(|v| v.is_finite()) => (
+                    None,
+                    vec![],
+                    vec![],
+                    vec![],
+                    Some("evaluation returned a non-finite constraint value".to_string()),
+                ),
                 Some(f)
                     if second.is_empty()
                         || (second.len() == per_pose.len()
                             && second.iter().all(|v| v.is_finite())) =>
                 {
-                    (Some(f), per_pose, second, None)
+                    (Some(f), per_pose, second, constraints, None)
                 }
                 Some(_) => (
                     None,
+                    vec![],
                     vec![],
                     vec![],
                     Some("evaluation returned a malformed second value per pose".to_string()),
                 ),
                 None => (
                     None,
+                    vec![],
                     vec![],
                     vec![],
                     Some(if per_pose.is_empty() {
@@ -562,9 +586,12 @@ impl<'a> Evaluator<'a> {
                     }),
                 ),
             },
-            EvalOutcome::Failed { reason } => (None, vec![], vec![], Some(reason)),
+            EvalOutcome::Failed { reason } => (None, vec![], vec![], vec![], Some(reason)),
         };
-        let violation = objective.and_then(|_| self.exact_violation(x));
+        let violation = objective.and_then(|_| {
+            self.exact_violation(x)
+                .or_else(|| self.black_box_violation(&constraints))
+        });
         Record {
             id: 0,
             solver: solver.to_string(),
@@ -578,7 +605,18 @@ impl<'a> Evaluator<'a> {
             second,
             violation,
             screened: false,
+            constraints,
         }
+    }
+
+    /// The first black-box constraint value below `-BLACK_BOX_TOL`, named by the problem.
+    pub fn black_box_violation(&self, constraints: &[f64]) -> Option<String> {
+        let k = constraints.iter().position(|v| !(*v >= -BLACK_BOX_TOL))?;
+        Some(format!(
+            "{} = {:.6} < 0",
+            self.problem.constraint_name(k),
+            constraints[k]
+        ))
     }
 
     fn push(&mut self, mut rec: Record) -> usize {

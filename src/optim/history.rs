@@ -7,7 +7,9 @@
 //! models), then `f2_p0 .. f2_p{n-1}` (the second frequency, empty where the problem gives
 //! none). A record of a run with fewer poses than the header (an exchange method's earlier
 //! round, whose pose set was still growing) leaves the trailing cells empty and reads back
-//! with its own pose count. `violation` names the constraint an evaluated but infeasible design breaks (a
+//! with its own pose count. Then, for a problem with black-box constraints
+//! ([`crate::optim::EvalOutcome::Ok`]), one column `c{k}` per constraint value (trailing cells
+//! empty as for the poses; no such columns without them). `violation` names the constraint an evaluated but infeasible design breaks (a
 //! solver's probe beyond the mass cap, say); it is empty for feasible designs.
 
 use std::fs::File;
@@ -16,8 +18,8 @@ use std::path::Path;
 
 use super::evaluator::Record;
 
-/// Header of a history with the given variables and pose count.
-pub fn header(names: &[String], poses: usize) -> Vec<String> {
+/// Header of a history with the given variables, pose count and black-box constraint count.
+pub fn header(names: &[String], poses: usize, constraints: usize) -> Vec<String> {
     let mut h: Vec<String> = ["run", "id", "solver"]
         .iter()
         .map(|s| s.to_string())
@@ -37,7 +39,13 @@ pub fn header(names: &[String], poses: usize) -> Vec<String> {
     );
     h.extend((0..poses).map(|p| format!("f1_p{p}")));
     h.extend((0..poses).map(|p| format!("f2_p{p}")));
+    h.extend((0..constraints).map(|k| format!("c{k}")));
     h
+}
+
+/// `c0`, `c1`, ...: a black-box constraint's column.
+fn is_constraint_column(c: &str) -> bool {
+    c.len() > 1 && c.starts_with('c') && c[1..].bytes().all(|b| b.is_ascii_digit())
 }
 
 fn fmt(v: f64) -> String {
@@ -49,7 +57,7 @@ fn fmt(v: f64) -> String {
 }
 
 /// One CSV line (with newline) for a record of run `run`.
-pub fn row(run: usize, r: &Record, poses: usize) -> String {
+pub fn row(run: usize, r: &Record, poses: usize, constraints: usize) -> String {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
@@ -77,6 +85,9 @@ pub fn row(run: usize, r: &Record, poses: usize) -> String {
     for p in 0..poses {
         f.push(r.second.get(p).map(|&v| fmt(v)).unwrap_or_default());
     }
+    for k in 0..constraints {
+        f.push(r.constraints.get(k).map(|&v| fmt(v)).unwrap_or_default());
+    }
     w.write_record(&f).expect("in-memory write");
     String::from_utf8(w.into_inner().expect("flush")).expect("utf8")
 }
@@ -85,26 +96,40 @@ pub fn row(run: usize, r: &Record, poses: usize) -> String {
 pub struct HistoryWriter {
     file: File,
     poses: usize,
+    constraints: usize,
 }
 
 impl HistoryWriter {
     /// Create (truncate) a history with its header.
-    pub fn create(path: &Path, names: &[String], poses: usize) -> std::io::Result<Self> {
+    pub fn create(
+        path: &Path,
+        names: &[String],
+        poses: usize,
+        constraints: usize,
+    ) -> std::io::Result<Self> {
         let mut file = File::create(path)?;
         let mut w = csv::WriterBuilder::new()
             .has_headers(false)
             .from_writer(Vec::new());
-        w.write_record(header(names, poses))
+        w.write_record(header(names, poses, constraints))
             .expect("in-memory write");
         file.write_all(&w.into_inner().expect("flush"))?;
         file.sync_data()?;
-        Ok(HistoryWriter { file, poses })
+        Ok(HistoryWriter {
+            file,
+            poses,
+            constraints,
+        })
     }
 
     /// Append to an existing history (after `read` replayed it).
-    pub fn append(path: &Path, poses: usize) -> std::io::Result<Self> {
+    pub fn append(path: &Path, poses: usize, constraints: usize) -> std::io::Result<Self> {
         let file = std::fs::OpenOptions::new().append(true).open(path)?;
-        Ok(HistoryWriter { file, poses })
+        Ok(HistoryWriter {
+            file,
+            poses,
+            constraints,
+        })
     }
 
     /// A solver event (not an evaluation) as a comment line `# run N: message`; replay skips it.
@@ -114,7 +139,8 @@ impl HistoryWriter {
     }
 
     pub fn write(&mut self, run: usize, r: &Record) -> std::io::Result<()> {
-        self.file.write_all(row(run, r, self.poses).as_bytes())?;
+        self.file
+            .write_all(row(run, r, self.poses, self.constraints).as_bytes())?;
         self.file.flush()
     }
 }
@@ -132,18 +158,23 @@ pub struct Replay {
 
 /// Read a history written for `names` and `poses`. A damaged row (a run killed mid-write)
 /// is skipped with a warning; a header that does not match is an error.
-pub fn read(path: &Path, names: &[String], poses: usize) -> Result<Replay, String> {
+pub fn read(
+    path: &Path,
+    names: &[String],
+    poses: usize,
+    constraints: usize,
+) -> Result<Replay, String> {
     let file = File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
     let mut lines = BufReader::new(file);
     let mut head = String::new();
     lines
         .read_line(&mut head)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let expected = header(names, poses).join(",");
+    let expected = header(names, poses, constraints).join(",");
     if head.trim_end() != expected {
         let old: Vec<&str> = expected
             .split(',')
-            .filter(|c| *c != "violation" && !c.starts_with("f2_p"))
+            .filter(|c| *c != "violation" && !c.starts_with("f2_p") && !is_constraint_column(c))
             .collect();
         if head.trim_end() == old.join(",") {
             return Err(format!("{}: this history was written by an older kedopt (no `violation` column) and cannot be resumed by this one; run without --resume to start afresh (the old history is kept as history.*.csv.old)", path.display()));
@@ -171,7 +202,7 @@ pub fn read(path: &Path, names: &[String], poses: usize) -> Result<Replay, Strin
             out.valid_len += read as u64;
             continue;
         }
-        match parse_row(&line, n, poses) {
+        match parse_row(&line, n, poses, constraints) {
             Some(r) if line.ends_with('\n') => {
                 if let Some(bad) = damaged {
                     // Only the last row can be cut short by a kill; a bad row with good ones
@@ -196,12 +227,12 @@ pub fn read(path: &Path, names: &[String], poses: usize) -> Result<Replay, Strin
     Ok(out)
 }
 
-fn parse_row(line: &str, n: usize, poses: usize) -> Option<(usize, Record)> {
+fn parse_row(line: &str, n: usize, poses: usize, ncons: usize) -> Option<(usize, Record)> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
         .from_reader(line.as_bytes());
     let rec = rdr.records().next()?.ok()?;
-    if rec.len() != 3 + n + 6 + 2 * poses {
+    if rec.len() != 3 + n + 6 + 2 * poses + ncons {
         return None;
     }
     let num = |s: &str| -> Option<f64> {
@@ -252,6 +283,10 @@ fn parse_row(line: &str, n: usize, poses: usize) -> Option<(usize, Record)> {
         .map(|p| rec.get(9 + n + poses + p).unwrap_or(""))
         .collect();
     let second = parse(&cells2)?;
+    let cells3: Vec<&str> = (0..ncons)
+        .map(|k| rec.get(9 + n + 2 * poses + k).unwrap_or(""))
+        .collect();
+    let constraints = parse(&cells3)?;
     // An evaluated design carries its objective and every pose's value (of its run's poses).
     if (objective.is_some() && per_pose.is_empty()) || (feasible && objective.is_none()) {
         return None;
@@ -274,6 +309,7 @@ fn parse_row(line: &str, n: usize, poses: usize) -> Option<(usize, Record)> {
             wall_s,
             second,
             violation,
+            constraints,
         },
     ))
 }
@@ -309,6 +345,7 @@ mod tests {
             second: vec![81.0, 2e-300, 92.5],
             violation: None,
             screened: false,
+            constraints: vec![],
         };
         let bad = Record {
             id: 4,
@@ -319,7 +356,7 @@ mod tests {
             error: Some("K is not positive definite, \"pivot\" 3".into()),
             ..r.clone()
         };
-        let mut w = HistoryWriter::create(&path, &names, 3).unwrap();
+        let mut w = HistoryWriter::create(&path, &names, 3, 0).unwrap();
         w.write(0, &r).unwrap();
         w.write_event(
             0,
@@ -335,7 +372,7 @@ mod tests {
             .unwrap();
         f.write_all(b"1,5,trust-region,0.3").unwrap();
         drop(f);
-        let rep = read(&path, &names, 3).unwrap();
+        let rep = read(&path, &names, 3, 0).unwrap();
         assert_eq!(rep.records.len(), 2);
         assert_eq!(rep.warnings.len(), 1, "{:?}", rep.warnings);
         let got = &rep.records[0].1;
@@ -371,16 +408,61 @@ mod tests {
             screened: true,
             ..r.clone()
         };
-        let mut w = HistoryWriter::append(&path, 3).unwrap();
+        let mut w = HistoryWriter::append(&path, 3, 0).unwrap();
         w.write(2, &short).unwrap();
         w.write(2, &screened).unwrap();
         drop(w);
-        let rep = read(&path, &names, 3).unwrap();
+        let rep = read(&path, &names, 3, 0).unwrap();
         assert_eq!(rep.records[2].1.per_pose, short.per_pose);
         assert_eq!(rep.records[2].1.second, short.second);
         assert!(rep.records[3].1.screened && !rep.records[3].1.was_evaluated());
         assert!(!rep.records[1].1.screened && rep.records[1].1.was_evaluated());
-        assert_eq!(read(&path, &names, 3).unwrap().warnings.len(), 0);
-        assert!(read(&path, &names[..1], 3).is_err());
+        assert_eq!(read(&path, &names, 3, 0).unwrap().warnings.len(), 0);
+        assert!(read(&path, &names[..1], 3, 0).is_err());
+    }
+
+    /// Black-box constraint values (a floor per pose) round-trip bit for bit in their `c{k}`
+    /// columns, a record with fewer of them (an exchange round) reads back with its own, and a
+    /// history without them keeps the header it had (older histories still resume).
+    #[test]
+    fn constraint_columns_roundtrip() {
+        let dir = std::env::temp_dir().join(format!("kedopt-hist-c-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("history.csv");
+        let names = vec!["r1".to_string(), "c_var".to_string()];
+        assert_eq!(header(&names, 2, 0).len(), 3 + 2 + 6 + 4);
+        assert_eq!(header(&names, 2, 3).last().unwrap(), "c2");
+        let r = Record {
+            id: 1,
+            solver: "trust-region".into(),
+            x: vec![0.1, 0.2],
+            objective: Some(80.0),
+            mass: 20.0,
+            feasible: false,
+            per_pose: vec![80.0, 81.0],
+            error: None,
+            wall_s: 0.1,
+            second: vec![],
+            violation: Some("stiffness floor at pose 1 = -0.01 < 0".into()),
+            screened: false,
+            constraints: vec![0.1 + 0.2, -1.0 / 3.0, 1e-300],
+        };
+        let short = Record {
+            id: 2,
+            constraints: vec![0.5],
+            ..r.clone()
+        };
+        let mut w = HistoryWriter::create(&path, &names, 2, 3).unwrap();
+        w.write(0, &r).unwrap();
+        w.write(0, &short).unwrap();
+        drop(w);
+        let rep = read(&path, &names, 2, 3).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&rep.records[0].1.constraints), bits(&r.constraints));
+        assert_eq!(rep.records[1].1.constraints, vec![0.5]);
+        assert_eq!(rep.records[0].1.violation, r.violation);
+        // the same file read as a history without constraints: another header, refused
+        assert!(read(&path, &names, 2, 0).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

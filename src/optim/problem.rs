@@ -61,9 +61,15 @@ pub enum EvalOutcome {
     /// (empty if the black box does not know it) the next branch above it at every pose
     /// (f2), with `second[p] >= per_pose[p]`. Where the two cross, `per_pose[p]` has a
     /// kink; the pair's symmetric functions do not, which the main solver models.
+    ///
+    /// `constraints`: the black box's own constraints `c_k(x) >= 0` (empty if none), values
+    /// the solver cannot compute apart from the evaluation (kedopt: a frequency or stiffness
+    /// floor at every pose, as `value / floor - 1`). A design with any `c_k < 0` is
+    /// infeasible; the trust region models each `c_k` as it models a pose (rows of its QP).
     Ok {
         per_pose: Vec<f64>,
         second: Vec<f64>,
+        constraints: Vec<f64>,
     },
     Failed {
         reason: String,
@@ -76,6 +82,7 @@ impl EvalOutcome {
         EvalOutcome::Ok {
             per_pose,
             second: vec![],
+            constraints: vec![],
         }
     }
 }
@@ -168,6 +175,11 @@ pub trait Problem: Sync {
     fn evaluate(&self, x: &[f64]) -> EvalOutcome;
     fn aggregate(&self) -> Aggregate {
         Aggregate::Min
+    }
+    /// What black-box constraint `k` of [`EvalOutcome::Ok`] is, in words (for a record's
+    /// `violation`).
+    fn constraint_name(&self, k: usize) -> String {
+        format!("black-box constraint {k}")
     }
 }
 

@@ -68,6 +68,7 @@ mod tests {
             second: vec![],
             violation: None,
             screened: false,
+            constraints: vec![],
         };
         let us = vec![
             vec![0.0, 0.0],

@@ -222,6 +222,7 @@ impl Problem for TestProblem {
         EvalOutcome::Ok {
             second: vec![],
             per_pose: self.poses.iter().map(|p| p.value(x)).collect(),
+            constraints: vec![],
         }
     }
     fn aggregate(&self) -> Aggregate {

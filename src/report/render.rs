@@ -698,6 +698,9 @@ pub fn optimise(r: &OptimiseResults) -> Result<Vec<Output>, RenderError> {
         ));
     }
     md.push_str(&baseline_note_md("study design", &r.baseline_violations));
+    if let Some(f) = &r.floors {
+        md.push_str(&floors_md(f, r));
+    }
     if !r.constraints.is_empty() {
         md.push_str("\n## Constraints\n\n");
         md.push_str(&constraints_md(&r.constraints, "optimum"));
@@ -1497,6 +1500,44 @@ pub fn sensitivity_md(title: &str, s: &crate::results::Sensitivity) -> String {
             r.f_hz,
             100.0 * (r.f_hz / s.f_hz - 1.0),
             home(&r.home_hz)
+        ));
+    }
+    md
+}
+
+/// The floors section of an optimise report: each floor, the optimum's least value over the
+/// poses it was imposed at, and its certified least over the continuous workspace.
+pub fn floors_md(f: &crate::results::FloorsResult, r: &crate::results::OptimiseResults) -> String {
+    let mut md = String::from("\n## Floors at every pose\n\n");
+    md.push_str(&format!(
+        "Imposed at each of the {} poses of the optimisation, as constraints of the evaluation that the trust region models pose by pose (docs/optimiser.md, \"Black-box constraints\"). At the optimum they {}.\n\n",
+        f.poses,
+        if f.holds { "all hold" } else { "do **not** all hold" }
+    ));
+    md.push_str("| floor | bound | optimum, least over those poses | optimum, least over the continuous workspace | study design, least over the workspace |\n|---|---|---|---|---|\n");
+    if let Some(b) = f.f1_min_hz {
+        let cert = |d: &crate::results::DesignReport| {
+            d.certified
+                .as_ref()
+                .map_or("-".to_string(), |c| format!("{:.3} Hz", c.certified_hz))
+        };
+        md.push_str(&format!(
+            "| f1 | >= {b:.3} Hz | {:.3} Hz | {} | {} |\n",
+            f.optimum_f1_min_hz,
+            cert(&r.optimum),
+            cert(&r.baseline)
+        ));
+    }
+    if let (Some(b), Some(v)) = (f.stiffness_min_n_per_um, f.optimum_stiffness_min_n_per_um) {
+        let cert = |d: &crate::results::DesignReport| {
+            d.stiffness.as_ref().map_or("-".to_string(), |s| {
+                format!("{:.4} N/um", s.lateral_min.certified_n_per_um)
+            })
+        };
+        md.push_str(&format!(
+            "| least lateral stiffness at the tool | >= {b:.4} N/um | {v:.4} N/um | {} | {} |\n",
+            cert(&r.optimum),
+            cert(&r.baseline)
         ));
     }
     md

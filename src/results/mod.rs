@@ -16,7 +16,9 @@ pub use fidelity::{
     BeamComparison, BeamRow, CertifiedMinimum, ClearanceReport, ClearanceRow, PoseAt,
     SlendernessRow, STUBBY_SLENDERNESS,
 };
-pub use optimise::{OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum};
+pub use optimise::{
+    FloorsResult, OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum,
+};
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};
 pub use solvers::{BestDesign, PeerRun, Peers, SolverRun, SolverSummary, SolversResults};

@@ -66,6 +66,31 @@ pub struct OptimiseResults {
     /// `compare_slenderness`: the optimum of the same problem with that `min_slenderness`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slenderness_variant: Option<VariantOptimum>,
+    /// `f1_min_hz`, `stiffness_min_n_per_um`: the floors and the optimum against them (absent
+    /// without floors).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floors: Option<FloorsResult>,
+}
+
+/// The study's floors at every pose of the optimisation, and the optimum's least values over
+/// those poses (the optimum's certified values over the continuous workspace are in its
+/// `stiffness` and the refinement).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FloorsResult {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f1_min_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_min_n_per_um: Option<f64>,
+    /// The poses the floors were imposed at (the grid, and any the exchange method added).
+    pub poses: usize,
+    /// The optimum's least f1 over those poses [Hz].
+    pub optimum_f1_min_hz: f64,
+    /// The optimum's least lateral stiffness at the tool over those poses [N/um] (with a
+    /// stiffness floor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimum_stiffness_min_n_per_um: Option<f64>,
+    /// Every floor holds at every one of those poses at the optimum.
+    pub holds: bool,
 }
 
 /// One round of the exchange method: an optimisation on the round's pose set, its optimum

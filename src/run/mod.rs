@@ -66,8 +66,14 @@ pub struct Finished<R> {
 pub trait Monitor: Sync {
     /// The study's history opens, after the study's own checks and before any evaluation:
     /// the records of an interrupted attempt to replay, `(run, record)` (none for a fresh
-    /// run). `variables` names the free variables, `poses` counts the workspace poses.
-    fn open(&self, variables: &[String], poses: usize) -> Result<Vec<(usize, Record)>, RunError>;
+    /// run). `variables` names the free variables, `poses` counts the workspace poses,
+    /// `constraints` the black-box constraint values of a record (the floors, per pose).
+    fn open(
+        &self,
+        variables: &[String],
+        poses: usize,
+        constraints: usize,
+    ) -> Result<Vec<(usize, Record)>, RunError>;
     /// A solver run starts: `run` numbers it in the history, `label` names it, `budget` is the
     /// number of new evaluations it may make.
     fn start(&self, run: usize, label: &str, budget: usize) -> Box<dyn RunMonitor>;
@@ -90,7 +96,7 @@ pub trait RunMonitor: Send {
 pub struct Silent;
 
 impl Monitor for Silent {
-    fn open(&self, _: &[String], _: usize) -> Result<Vec<(usize, Record)>, RunError> {
+    fn open(&self, _: &[String], _: usize, _: usize) -> Result<Vec<(usize, Record)>, RunError> {
         Ok(Vec::new())
     }
     fn start(&self, _: usize, _: &str, _: usize) -> Box<dyn RunMonitor> {

@@ -44,8 +44,10 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
             return Err(RunError::Interrupted("no feasible design yet; ".into()));
         }
         return Err(RunError::Failed(format!(
-            "no feasible design was found ({}: {})",
-            out.status, out.message
+            "no feasible design was found ({}: {}){}",
+            out.status,
+            out.message,
+            start_breaks_a_floor(&problem)
         )));
     };
     ctx.monitor.note(&format!(
@@ -122,6 +124,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
         min_slenderness: o.min_slenderness,
         refinement: out.refinement.clone(),
         slenderness_variant,
+        floors: floors_result(&problem, &best),
     };
     Ok(Finished {
         results,
@@ -216,4 +219,50 @@ mod tests {
             assert!(rel(*a, *b) < 1e-11, "{a} vs {b}");
         }
     }
+}
+
+/// Where the study's floors (`f1_min_hz`, `stiffness_min_n_per_um`) rule out the start design,
+/// which floor at which pose, and what to do: the solver needs a feasible start.
+fn start_breaks_a_floor(problem: &KedProblem) -> String {
+    if problem.floors.per_pose() == 0 {
+        return String::new();
+    }
+    match problem.evaluate(&problem.start()) {
+        crate::optim::EvalOutcome::Ok { constraints, .. } => {
+            match constraints.iter().position(|&c| c < 0.0) {
+                Some(k) => format!(
+                    "; the start design breaks the {} = {:.4}: the solver needs a start that meets every floor (lower the floor, or start from a design that meets it)",
+                    problem.constraint_name(k),
+                    constraints[k]
+                ),
+                None => String::new(),
+            }
+        }
+        crate::optim::EvalOutcome::Failed { .. } => String::new(),
+    }
+}
+
+/// The floors and the optimum against them, from the optimum's own record (the values the
+/// solver saw: `value / floor - 1` per pose).
+fn floors_result(problem: &KedProblem, best: &Record) -> Option<crate::results::FloorsResult> {
+    let f = &problem.floors;
+    let per = f.per_pose();
+    if per == 0 {
+        return None;
+    }
+    let poses = best.constraints.len() / per;
+    let least = |j: usize, floor: f64| {
+        (0..poses)
+            .map(|p| (best.constraints[p * per + j] + 1.0) * floor)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let j_stiff = usize::from(f.f1_min_hz.is_some());
+    Some(crate::results::FloorsResult {
+        f1_min_hz: f.f1_min_hz,
+        stiffness_min_n_per_um: f.stiffness_min_n_per_um,
+        poses,
+        optimum_f1_min_hz: best.per_pose.iter().copied().fold(f64::INFINITY, f64::min),
+        optimum_stiffness_min_n_per_um: f.stiffness_min_n_per_um.map(|s| least(j_stiff, s)),
+        holds: best.constraints.iter().all(|&c| c >= 0.0),
+    })
 }

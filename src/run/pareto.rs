@@ -32,7 +32,9 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
     }
     let names = base_problem.names();
     let poses = base_problem.poses.len();
-    let replayed = ctx.monitor.open(&names, poses)?;
+    let replayed = ctx
+        .monitor
+        .open(&names, poses, base_problem.constraint_count(poses))?;
     let solver = make_solver(&o.solver, &o.trust_region)?;
     ctx.monitor.note(&format!(
         "pareto `{}`: {} caps from {:.2} to {:.2} kg, {} evaluations each, {} variables, {poses} poses",

@@ -53,9 +53,10 @@ pub fn feasible_problem(
 ) -> Result<(KedProblem, Vec<(usize, Record)>), RunError> {
     let problem = KedProblem::from_study(study).with_executor(ctx.executor.clone());
     check_feasible(&problem)?;
+    let poses = problem.poses.len() + extra_poses;
     let replayed = ctx
         .monitor
-        .open(&problem.names(), problem.poses.len() + extra_poses)?;
+        .open(&problem.names(), poses, problem.constraint_count(poses))?;
     Ok((problem, replayed))
 }
 

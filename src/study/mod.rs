@@ -338,6 +338,15 @@ pub struct OptimiseSpec {
     /// over the continuous workspace [m] (docs/model.md Sect. 7); 0 = no interference.
     #[serde(default)]
     pub min_clearance_m: f64,
+    /// A frequency floor at every grid pose: f1 >= this [Hz] (a black-box constraint of the
+    /// evaluation, modelled per pose by the trust region; docs/optimiser.md, "Black-box constraints"); absent:
+    /// none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f1_min_hz: Option<f64>,
+    /// A stiffness floor at every grid pose: the least lateral stiffness at the tool
+    /// (`[stiffness]`'s tool point, docs/model.md Sect. 8) >= this [N/um]; absent: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_min_n_per_um: Option<f64>,
     /// Also optimise with `min_slenderness` set to this value (from the same start, with the
     /// same budget) and compare the two optima in the report; absent: no comparison.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -1399,6 +1408,22 @@ fn validate_optimise(f: &StudyFile, o: &OptimiseSpec, err: &mut dyn FnMut(&str, 
             "optimise.min_clearance_m",
             format!("min_clearance_m = {} must lie in [0, 0.05] m (negative would allow members to interpenetrate; the key is in metres, not mm)", o.min_clearance_m),
         );
+    }
+    if let Some(f) = o.f1_min_hz {
+        if !(f.is_finite() && f > 0.0 && f <= 2000.0) {
+            err(
+                "optimise.f1_min_hz",
+                format!("f1_min_hz = {f} must lie in (0, 2000] Hz (the key is in Hz, not kHz or rad/s)"),
+            );
+        }
+    }
+    if let Some(k) = o.stiffness_min_n_per_um {
+        if !(k.is_finite() && k > 0.0 && k <= 1e4) {
+            err(
+                "optimise.stiffness_min_n_per_um",
+                format!("stiffness_min_n_per_um = {k} must lie in (0, 10000] N/um (the key is in N/um: 1 N/um = 1e6 N/m)"),
+            );
+        }
     }
     if let Some(s) = o.min_slenderness {
         if !(s.is_finite() && s > 0.0 && s <= 100.0) {

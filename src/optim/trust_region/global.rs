@@ -9,11 +9,48 @@ impl RunState<'_, '_> {
     /// Global phase: starts, local runs and restarts, sharing the budget.
     pub(super) fn run_all(&mut self, u_start: &[f64], seed: u64) -> Status {
         let n = self.n;
-        let Some(u0) = self.make_feasible(u_start) else {
+        let Some(mut u0) = self.make_feasible(u_start) else {
             self.notes
                 .push("start point could not be made feasible".into());
             return Status::NoFeasiblePoint;
         };
+        // Phase 1: a start that breaks a black-box constraint (known only once evaluated) is
+        // moved to one that meets them all by a local run on the constraints themselves.
+        let Some(r0) = self.eval_batch(std::slice::from_ref(&u0), false).pop() else {
+            return self.stop_reason();
+        };
+        if r0.error.is_none() && r0.constraints.iter().any(|&c| c < 0.0) {
+            let least = r0.constraints.iter().copied().fold(f64::INFINITY, f64::min);
+            let msg = format!(
+                "{}: the start breaks a black-box constraint (least value {least:.4}): phase 1 looks for a design that meets them all",
+                self.name
+            );
+            self.ev.event(&msg);
+            self.phase1 = true;
+            let e = self.local_run(&u0, self.s.rho_begin);
+            self.phase1 = false;
+            match e.u {
+                Some(u) if e.f >= 0.0 => {
+                    let msg = format!(
+                        "{}: phase 1 found a design that meets every black-box constraint after {} evaluations",
+                        self.name,
+                        self.ev.evaluations()
+                    );
+                    self.ev.event(&msg);
+                    u0 = u;
+                }
+                _ => {
+                    self.notes.push(format!(
+                        "phase 1 found no design that meets every black-box constraint (best least value {:.4}; {})",
+                        e.f, e.status
+                    ));
+                    return match e.status {
+                        Status::BudgetExhausted | Status::Interrupted => e.status,
+                        _ => Status::NoFeasiblePoint,
+                    };
+                }
+            }
+        }
         let mut starts = vec![u0.clone()];
         if self.s.global == GlobalPhase::Lhs {
             let k = if self.s.samples == 0 {

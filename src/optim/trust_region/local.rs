@@ -212,6 +212,9 @@ impl RunState<'_, '_> {
         if st.stalled_for >= self.s.stall_iterations.max(1) {
             return Some(Status::Stalled);
         }
+        if self.phase1 && st.y[st.kopt].f >= 0.0 {
+            return Some(Status::Converged); // a point meets every constraint: phase 1 is done
+        }
         self.iterations += 1;
         st.stalled_for += 1;
         // refill a short set first
@@ -227,9 +230,11 @@ impl RunState<'_, '_> {
         let uc = st.y[st.kopt].u.clone();
         let fopt = st.y[st.kopt].f;
         let (rows, row_pose) = self.rows(&models);
+        let cons = models.cons.clone();
         st.old = Some(models);
         let step = subproblem::solve(
             &rows,
+            &cons,
             &self.rule(&row_pose),
             &uc,
             st.delta,
@@ -332,6 +337,23 @@ impl RunState<'_, '_> {
                         st.best_f = st.y[st.kopt].f;
                         st.stalled_for = 0;
                     }
+                }
+                Some(p) if p.cons.iter().any(|&c| c < 0.0) => {
+                    // a step beyond a black-box constraint (its models were wrong there): the
+                    // point tells the models where the constraint is, so it joins the set as
+                    // a probe does (never the centre); shrink as for a poor step
+                    st.delta = (0.5 * st.delta).min(dnorm).max(st.rho);
+                    let pts: Vec<Vec<f64>> = st.y.iter().map(|q| q.u.clone()).collect();
+                    replaced = if st.y.iter().any(|q| dist(&q.u, &u) <= 1e-14) {
+                        None
+                    } else {
+                        geometry::replaced_point(&kkt, &pts, st.kopt, &u, false, st.rho)
+                    };
+                    if let Some(k) = replaced {
+                        st.y[k] = p;
+                    }
+                    // (not a gain: the step counts as poor below)
+                    replaced = None;
                 }
                 _ => {
                     // the evaluation failed: shrink as for a poor step

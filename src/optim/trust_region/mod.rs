@@ -165,6 +165,8 @@ struct YPoint {
     vals: Vec<f64>,
     /// The next value above each pose's (empty if unknown or not modelled).
     second: Vec<f64>,
+    /// The black box's own constraint values (`Record::constraints`; empty if none).
+    cons: Vec<f64>,
     f: f64,
     feasible: bool,
     id: usize,
@@ -188,6 +190,10 @@ struct RunState<'e, 'p> {
     qp_failures: usize,
     geometry_steps: usize,
     notes: Vec<String>,
+    /// Phase 1: the start breaks a black-box constraint, and the local run maximises the
+    /// least of the constraint values instead of F (the same models and steps, the
+    /// constraints as the rows), until a point meets them all ([`RunState::run_all`]).
+    phase1: bool,
 }
 
 /// The explicit constraints in unit variables (borrowed from the context).
@@ -270,6 +276,10 @@ struct Models {
     pair: Vec<Option<(Quadratic, Quadratic)>>,
     /// Poses near a crossing: their step rows are the two branches.
     crossing: Vec<bool>,
+    /// The black box's constraints `c_k >= 0`, one model each (rows of the step's QP, as
+    /// the mass is); empty where the problem has none or the set's points disagree on their
+    /// count (an exchange round's older points).
+    cons: Vec<Quadratic>,
 }
 
 impl<'e, 'p> RunState<'e, 'p> {
@@ -326,6 +336,24 @@ impl<'e, 'p> RunState<'e, 'p> {
         if !r.was_evaluated() || r.error.is_some() {
             return None;
         }
+        if self.phase1 {
+            // the constraints are the rows, their least is F; a point is a candidate centre
+            // where it meets every other constraint
+            r.objective?;
+            if r.constraints.is_empty() || r.constraints.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            let f = r.constraints.iter().copied().fold(f64::INFINITY, f64::min);
+            return Some(YPoint {
+                u: u.to_vec(),
+                vals: r.constraints.clone(),
+                second: vec![],
+                cons: vec![],
+                f,
+                feasible: self.ev.exact_violation(&r.x).is_none(),
+                id: r.id,
+            });
+        }
         let f = r.objective?;
         let vals = if self.s.per_pose {
             r.per_pose.clone()
@@ -340,10 +368,14 @@ impl<'e, 'p> RunState<'e, 'p> {
         } else {
             vec![]
         };
+        if r.constraints.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
         Some(YPoint {
             u: u.to_vec(),
             vals,
             second,
+            cons: r.constraints.clone(),
             f,
             feasible: r.feasible,
             id: r.id,
@@ -365,6 +397,9 @@ impl<'e, 'p> RunState<'e, 'p> {
     }
 
     fn agg_of(&self, vals: &[f64]) -> f64 {
+        if self.phase1 {
+            return Aggregate::Min.apply(vals).unwrap_or(f64::NEG_INFINITY);
+        }
         if self.s.per_pose {
             self.agg.apply(vals).unwrap_or(f64::NEG_INFINITY)
         } else {
@@ -374,7 +409,9 @@ impl<'e, 'p> RunState<'e, 'p> {
 
     fn rule(&self, row_pose: &[usize]) -> RowRule {
         RowRule {
-            aggregate: if self.s.per_pose {
+            aggregate: if self.phase1 {
+                Aggregate::Min
+            } else if self.s.per_pose {
                 self.agg
             } else {
                 Aggregate::Min
@@ -576,6 +613,13 @@ impl<'e, 'p> RunState<'e, 'p> {
         } else {
             (vec![], vec![false; npose])
         };
+        // the constraints' models, where every point has the same count of them
+        let ncons = y[centre].cons.len();
+        let ncons = if y.iter().all(|p| p.cons.len() == ncons) {
+            ncons
+        } else {
+            0
+        };
         let vals: Vec<Vec<f64>> = (0..m)
             .map(|k| {
                 let mut v = y[k].vals.clone();
@@ -583,6 +627,7 @@ impl<'e, 'p> RunState<'e, 'p> {
                     v.push(y[k].vals[*p] + y[k].second[*p]);
                     v.push(signed[k]);
                 }
+                v.extend_from_slice(&y[k].cons[..ncons]);
                 v
             })
             .collect();
@@ -600,6 +645,12 @@ impl<'e, 'p> RunState<'e, 'p> {
                     }
                 }
             }
+            for k in 0..ncons {
+                all.push(match o.cons.get(k) {
+                    Some(q) if o.cons.len() == ncons => q.shifted(shift),
+                    _ => Quadratic::zero(n),
+                });
+            }
             all
         });
         let mut all = kkt.fit(&vals, old_all.as_deref());
@@ -610,6 +661,7 @@ impl<'e, 'p> RunState<'e, 'p> {
             // a least-change update that went bad: rebuild from scratch
             all = kkt.fit(&vals, None);
         }
+        let cons = all.split_off(all.len() - ncons);
         let extra = all.split_off(npose);
         let mut pair: Vec<Option<(Quadratic, Quadratic)>> = vec![None; npose];
         for (j, (p, _, _)) in paired.iter().enumerate() {
@@ -622,6 +674,7 @@ impl<'e, 'p> RunState<'e, 'p> {
                 f: all,
                 pair,
                 crossing,
+                cons,
             },
         )
     }
@@ -688,6 +741,7 @@ impl Solver for TrustRegion {
             qp_failures: 0,
             geometry_steps: 0,
             notes: Vec::new(),
+            phase1: false,
         };
         let status = run.run_all(&u_start, seed);
         let mut message = format!(

@@ -228,16 +228,28 @@ pub fn psd_part(n: usize, a: &[f64]) -> Vec<f64> {
     out
 }
 
+/// A black-box constraint's model enters the step's QP where its value less twice the
+/// region's reach of its gradient is below this (its values are the problem's, kedopt's
+/// relative: 2 % of the floor).
+pub const CONSTRAINT_BAND: f64 = 0.02;
+/// A step is accepted only where every constraint model is at least `-CONSTRAINT_TOL`.
+pub const CONSTRAINT_TOL: f64 = 1e-9;
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
 /// Solve the model problem from d = 0. `rows` are the models of the aggregate's rows (the
 /// poses, or a single averaged model for Mean), about the centre `uc`; `prev` are the
-/// previous multipliers per row (may be empty), `prev_mu` the mass multiplier.
+/// previous multipliers per row (may be empty), `prev_mu` the mass multiplier. `cons` are the
+/// models of the black box's own constraints `c_k >= 0` about `uc`: each enters the QP
+/// linearised at the iterate, as the mass does, where its first-order change within the
+/// region could bring it near zero ([`CONSTRAINT_BAND`]), and a step is accepted only where
+/// every model holds.
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
     rows: &[Quadratic],
+    cons: &[Quadratic],
     rule: &RowRule,
     uc: &[f64],
     radius: f64,
@@ -327,6 +339,17 @@ pub fn solve(
                 b: (bb - au).max(0.0),
             });
         }
+        // the black box's constraints, c + grad' e >= 0 (those that may come near zero)
+        for q in cons {
+            let c = q.value(&d);
+            let g = q.gradient(&d);
+            if c - 2.0 * radius * norm(&g) < CONSTRAINT_BAND {
+                linear.push(QpLinear {
+                    a: g.iter().map(|v| -v).collect(),
+                    b: c.max(0.0),
+                });
+            }
+        }
         // g + grad' e >= 0, linearised like the mass
         for (g, grad) in feas.explicit(&u) {
             linear.push(QpLinear {
@@ -375,7 +398,8 @@ pub fn solve(
                 let dt: Vec<f64> = (0..n).map(|i| ur[i] - uc[i]).collect();
                 let vt: Vec<f64> = rows.iter().map(|q| q.value(&dt)).collect();
                 let pt = rule.value(&vt);
-                if pt >= phi + 1e-4 * alpha * pred && pt > phi {
+                let holds = cons.iter().all(|q| q.value(&dt) >= -CONSTRAINT_TOL);
+                if holds && pt >= phi + 1e-4 * alpha * pred && pt > phi {
                     accepted = Some((dt, vt, pt));
                     break;
                 }
@@ -500,6 +524,7 @@ mod tests {
         };
         let s = solve(
             &rows,
+            &[],
             &rule,
             &uc,
             0.5,
@@ -540,6 +565,7 @@ mod tests {
         // maximiser: H d = -g -> [[2,1],[1,4]] d = [0.2,-0.1] -> d = (0.9/7, -0.4/7)
         let s = solve(
             &[q],
+            &[],
             &RowRule {
                 aggregate: Aggregate::Min,
                 margin: 0.05,

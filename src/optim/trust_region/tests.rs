@@ -209,6 +209,7 @@ impl Problem for Crossing {
         EvalOutcome::Ok {
             per_pose: vec![a.min(b)],
             second: if self.pairs { vec![a.max(b)] } else { vec![] },
+            constraints: vec![],
         }
     }
 }

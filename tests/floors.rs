@@ -1,0 +1,121 @@
+//! Floors at every pose (issue 21 part 3): black-box constraints of the evaluation, modelled by
+//! the trust region (docs/optimiser.md, "Black-box constraints").
+
+mod common;
+
+use kedopt::optim::trust_region::{TrSettings, TrustRegion};
+use kedopt::optim::{EvalOutcome, Evaluator, Problem, Solver};
+
+/// Maximise x1 + x2 subject to the black-box constraint 1 - x1^2 - x2^2 >= 0 (known to the
+/// solver only through evaluations), bounds [-1.5, 1.5]^2, no mass. Closed form (Lagrange):
+/// x = (1, 1) / sqrt 2, F = sqrt 2.
+struct Disc {
+    start: [f64; 2],
+}
+
+impl Problem for Disc {
+    fn names(&self) -> Vec<String> {
+        vec!["x1".into(), "x2".into()]
+    }
+    fn lower(&self) -> Vec<f64> {
+        vec![-1.5; 2]
+    }
+    fn upper(&self) -> Vec<f64> {
+        vec![1.5; 2]
+    }
+    fn start(&self) -> Vec<f64> {
+        self.start.to_vec()
+    }
+    fn mass(&self, _: &[f64]) -> f64 {
+        0.0
+    }
+    fn mass_gradient(&self, x: &[f64]) -> Vec<f64> {
+        vec![0.0; x.len()]
+    }
+    fn mass_max(&self) -> f64 {
+        1.0
+    }
+    fn evaluate(&self, x: &[f64]) -> EvalOutcome {
+        EvalOutcome::Ok {
+            per_pose: vec![x[0] + x[1]],
+            second: vec![],
+            constraints: vec![1.0 - x[0] * x[0] - x[1] * x[1]],
+        }
+    }
+}
+
+fn solve(start: [f64; 2]) -> kedopt::optim::SolverOutcome {
+    let p = Disc { start };
+    let mut ev = Evaluator::new(&p).with_budget(300);
+    TrustRegion::new(TrSettings::default()).run(&mut ev, 1)
+}
+
+/// The optimum on the disc's rim, from a feasible start and from one outside the disc (phase
+/// 1 first); every design the run calls feasible meets the constraint (tolerance zero).
+#[test]
+fn black_box_disc_constraint_closed_form() {
+    for start in [[0.0, 0.0], [1.2, 1.3]] {
+        let out = solve(start);
+        let best = out.best.expect("a feasible optimum");
+        let f = best.objective.unwrap();
+        assert!(
+            (f - 2f64.sqrt()).abs() < 2e-3,
+            "start {start:?}: F = {f}, closed form sqrt 2 = {}",
+            2f64.sqrt()
+        );
+        assert!(best.constraints[0] >= 0.0, "{:?}", best.constraints);
+    }
+}
+
+/// The ci study with a floor on the least lateral stiffness at the tool above both the
+/// start's own worst case (3.78 N/um: phase 1 must move it) and the frequency optimum's
+/// (13.707 N/um without the floor): the optimum keeps the floor at every grid pose, checked
+/// by the dense static path (`tool_stiffness_dense`: its own assembly, joint elimination and
+/// Cholesky; agrees with the fast path to 1e-9), and the floor binds there (within 0.1 %).
+#[test]
+fn stiffness_floor_binds_and_holds_at_every_grid_pose() {
+    let floor = 14.0;
+    let text = std::fs::read_to_string("studies/ci.toml")
+        .unwrap()
+        .replace("name = \"ci\"", "name = \"ci-floor\"")
+        .replace("budget = 60", &format!("budget = 150\nstiffness_min_n_per_um = {floor}"));
+    let (dir, md) = common::run_study_text("floor", &text);
+    assert!(md.contains("## Floors at every pose"), "{md}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
+            .unwrap();
+    assert_eq!(r["floors"]["holds"], true, "{}", r["floors"]);
+    let study = kedopt::study::Study::load(dir.join("floor.toml")).unwrap();
+    let mut d = study.design().clone();
+    for (k, v) in r["design"].as_object().unwrap() {
+        d.set(k, v.as_f64().unwrap()).unwrap();
+    }
+    let load = study.tool_load();
+    let least = study
+        .samples
+        .iter()
+        .map(|s| {
+            kedopt::analysis::tool_stiffness_dense(&d, s.pose, study.model(), &load)
+                .unwrap()
+                .k_n_per_um
+                .lateral_min
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(least >= floor * (1.0 - 1e-8), "least lateral stiffness {least} N/um < {floor}");
+    assert!(least <= floor * 1.001, "the floor should bind: least {least} N/um");
+}
+
+/// Unit slips in the floors are refused, naming the key.
+#[test]
+fn floors_out_of_range_are_refused() {
+    let base = std::fs::read_to_string("studies/ci.toml").unwrap();
+    for (key, line) in [
+        ("stiffness_min_n_per_um", "stiffness_min_n_per_um = 2.0e7"),
+        ("stiffness_min_n_per_um", "stiffness_min_n_per_um = -1.0"),
+        ("f1_min_hz", "f1_min_hz = 0.0"),
+        ("f1_min_hz", "f1_min_hz = 6.0e5"),
+    ] {
+        let src = base.replace("budget = 60", &format!("budget = 60\n{line}"));
+        common::assert_refused(&src, key);
+    }
+}
