@@ -46,7 +46,9 @@ fn main() {
         refused = 0;
         for x in &xs {
             if thrash {
-                for (i, b) in junk.iter_mut().enumerate() { *b = b.wrapping_add(i as u8); }
+                for (i, b) in junk.iter_mut().enumerate() {
+                    *b = b.wrapping_add(i as u8);
+                }
                 std::hint::black_box(&junk);
             }
             let t0 = std::time::Instant::now();

@@ -72,19 +72,32 @@ fn black_box_disc_constraint_closed_form() {
 /// (13.707 N/um without the floor): the optimum keeps the floor at every grid pose, checked
 /// by the dense static path (`tool_stiffness_dense`: its own assembly, joint elimination and
 /// Cholesky; agrees with the fast path to 1e-9), and the floor binds there (within 0.1 %).
+/// With `refine_poses` (the records reused at an added pose get the floor's value there too)
+/// and `compare_without_floors` (the report's with/without table; the optimum without the
+/// floor is less stiff than it).
 #[test]
 fn stiffness_floor_binds_and_holds_at_every_grid_pose() {
     let floor = 14.0;
     let text = std::fs::read_to_string("studies/ci.toml")
         .unwrap()
         .replace("name = \"ci\"", "name = \"ci-floor\"")
-        .replace("budget = 60", &format!("budget = 150\nstiffness_min_n_per_um = {floor}"));
+        .replace(
+            "budget = 60",
+            &format!(
+                "budget = 150\nstiffness_min_n_per_um = {floor}\ncompare_without_floors = true\nrefine_poses = true"
+            ),
+        );
     let (dir, md) = common::run_study_text("floor", &text);
     assert!(md.contains("## Floors at every pose"), "{md}");
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
             .unwrap();
     assert_eq!(r["floors"]["holds"], true, "{}", r["floors"]);
+    assert!(md.contains("**With and without the floors**"), "{md}");
+    let without = r["floors"]["without"]["stiffness_grid_min_n_per_um"]
+        .as_f64()
+        .unwrap();
+    assert!(without < floor, "without the floor: {without} N/um");
     let study = kedopt::study::Study::load(dir.join("floor.toml")).unwrap();
     let mut d = study.design().clone();
     for (k, v) in r["design"].as_object().unwrap() {
@@ -101,8 +114,14 @@ fn stiffness_floor_binds_and_holds_at_every_grid_pose() {
                 .lateral_min
         })
         .fold(f64::INFINITY, f64::min);
-    assert!(least >= floor * (1.0 - 1e-8), "least lateral stiffness {least} N/um < {floor}");
-    assert!(least <= floor * 1.001, "the floor should bind: least {least} N/um");
+    assert!(
+        least >= floor * (1.0 - 1e-8),
+        "least lateral stiffness {least} N/um < {floor}"
+    );
+    assert!(
+        least <= floor * 1.001,
+        "the floor should bind: least {least} N/um"
+    );
 }
 
 /// Unit slips in the floors are refused, naming the key.

@@ -14,8 +14,7 @@ pub use dense::{
 };
 pub use schedule::{
     model_frequencies, model_frequencies_on, model_stiffness_on, workspace_frequencies,
-    workspace_frequencies_and_stiffness_on,
-    workspace_frequencies_on, WARM_CHAIN,
+    workspace_frequencies_and_stiffness_on, workspace_frequencies_on, WARM_CHAIN,
 };
 pub use session::{FastModel, PoseSession, SHIFT_HINTS};
 pub use stiffness::{tool_stiffness_dense, StiffnessValues, ToolLoad, ToolStiffness};

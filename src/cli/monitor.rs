@@ -256,11 +256,11 @@ impl Monitor for CliMonitor<'_> {
             self.resume,
             self.fingerprint,
         )
-            .map_err(|e| match e {
-                CliError::Usage(m) => RunError::Study(m),
-                CliError::Runtime(m) => RunError::Failed(m),
-                other => RunError::Failed(other.to_string()),
-            })?;
+        .map_err(|e| match e {
+            CliError::Usage(m) => RunError::Study(m),
+            CliError::Runtime(m) => RunError::Failed(m),
+            other => RunError::Failed(other.to_string()),
+        })?;
         *self.writer.lock().unwrap() = Some(Arc::new(Mutex::new(w)));
         Ok(replayed)
     }

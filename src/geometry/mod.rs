@@ -240,7 +240,11 @@ fn axis_direction(a: &Obb, b: &Obb, k: usize) -> Vector3<f64> {
     let n = match k {
         0..=2 => a.axes.column(k).into_owned(),
         3..=5 => b.axes.column(k - 3).into_owned(),
-        _ => a.axes.column((k - 6) / 3).cross(&b.axes.column((k - 6) % 3)).normalize(),
+        _ => a
+            .axes
+            .column((k - 6) / 3)
+            .cross(&b.axes.column((k - 6) % 3))
+            .normalize(),
     };
     // orient from a towards b
     if n.dot(&(b.centre - a.centre)) < 0.0 {

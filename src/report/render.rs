@@ -1540,5 +1540,33 @@ pub fn floors_md(f: &crate::results::FloorsResult, r: &crate::results::OptimiseR
             cert(&r.baseline)
         ));
     }
+    if let Some(w) = &f.without {
+        let cert_f = r.optimum.certified.as_ref().map(|c| c.certified_hz);
+        let stiff = r.optimum.stiffness.as_ref().map(|s| &s.lateral_min);
+        let opt = |v: Option<f64>, d: usize| v.map_or("-".to_string(), |v| format!("{v:.d$}"));
+        md.push_str(&format!(
+            "\n**With and without the floors** (`compare_without_floors`: the same problem, start, budget and refinement, the floors left out):\n\n| | F over the run's poses [Hz] | F certified [Hz] | mass [kg] | least lateral stiffness, grid [N/um] | least lateral stiffness, certified [N/um] | evaluations |\n|---|---|---|---|---|---|---|\n| with the floors | {:.3} | {} | {:.3} | {} | {} | {} |\n| without | {:.3} | {:.3} | {:.3} | {:.4} | {:.4} | {} |\n\nThe floors cost {:+.2} % of certified F{}.\n",
+            r.objective_hz,
+            opt(cert_f, 3),
+            r.mass_kg,
+            opt(stiff.map(|s| s.grid_n_per_um), 4),
+            opt(stiff.map(|s| s.certified_n_per_um), 4),
+            r.evaluations,
+            w.objective_hz,
+            w.certified_hz,
+            w.mass_kg,
+            w.stiffness_grid_min_n_per_um,
+            w.stiffness_certified_min_n_per_um,
+            w.evaluations,
+            cert_f.map_or(f64::NAN, |c| 100.0 * (c / w.certified_hz - 1.0)),
+            match (f.stiffness_min_n_per_um, w.stiffness_grid_min_n_per_um) {
+                (Some(b), k) if k < b => format!(
+                    "; without them the optimum's least lateral stiffness over the grid, {k:.4} N/um, is below the floor's {b:.4}"
+                ),
+                (Some(_), _) => "; the optimum without them already meets the stiffness floor (the floor is not active)".to_string(),
+                _ => String::new(),
+            }
+        ));
+    }
     md
 }

@@ -17,7 +17,8 @@ pub use fidelity::{
     SlendernessRow, STUBBY_SLENDERNESS,
 };
 pub use optimise::{
-    FloorsResult, OptimiseResults, RefineRound, Refinement, VariableRow, VariantOptimum,
+    FloorsResult, OptimiseResults, RefineRound, Refinement, UnflooredOptimum, VariableRow,
+    VariantOptimum,
 };
 pub use paper::{MeshRow, PaperResults};
 pub use pareto::{CapRun, FrontPoint, ParetoResults};

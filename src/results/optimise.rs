@@ -91,6 +91,29 @@ pub struct FloorsResult {
     pub optimum_stiffness_min_n_per_um: Option<f64>,
     /// Every floor holds at every one of those poses at the optimum.
     pub holds: bool,
+    /// `compare_without_floors`: the optimum of the same problem without the floors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub without: Option<UnflooredOptimum>,
+}
+
+/// The optimum of the study's problem without its floors (`compare_without_floors`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnflooredOptimum {
+    pub status: Status,
+    /// New model evaluations, every refinement round included.
+    pub evaluations: usize,
+    /// F on the run's pose set [Hz].
+    pub objective_hz: f64,
+    pub mass_kg: f64,
+    /// F over the continuous workspace [Hz].
+    pub certified_hz: f64,
+    /// The least lateral stiffness at the tool over the study's grid and over the continuous
+    /// workspace [N/um].
+    pub stiffness_grid_min_n_per_um: f64,
+    pub stiffness_certified_min_n_per_um: f64,
+    /// The least f1 over the study's grid [Hz].
+    pub f1_grid_min_hz: f64,
+    pub design: BTreeMap<String, f64>,
 }
 
 /// One round of the exchange method: an optimisation on the round's pose set, its optimum

@@ -73,6 +73,17 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
         }
         _ => None,
     };
+    let without_floors = if o.compare_without_floors && !ctx.interrupted() {
+        Some(unfloored(
+            study,
+            ctx,
+            &problem,
+            &replayed,
+            2 * (rounds_max + 1),
+        )?)
+    } else {
+        None
+    };
     let interrupted = ctx.interrupted();
     let problem = out.problem.clone();
     let base = design_report(study, &problem, study.design())
@@ -124,12 +135,61 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<OptimiseResults>, Ru
         min_slenderness: o.min_slenderness,
         refinement: out.refinement.clone(),
         slenderness_variant,
-        floors: floors_result(&problem, &best),
+        floors: floors_result(&problem, &best).map(|f| crate::results::FloorsResult {
+            without: without_floors,
+            ..f
+        }),
     };
     Ok(Finished {
         results,
         interrupted,
     })
+}
+
+/// A comparison optimisation of `p` (the study's problem changed in one respect, named by
+/// `label`), from the same start, budget, seed and refinement, in the history from run `run`
+/// on: the outcome, its best record and that record's certified minimum.
+fn comparison_run(
+    study: &Study,
+    ctx: &Context,
+    p: &KedProblem,
+    label: &str,
+    replayed: &[(usize, Record)],
+    run: usize,
+) -> Result<
+    (
+        super::refine::Refined,
+        Record,
+        crate::results::CertifiedMinimum,
+    ),
+    RunError,
+> {
+    let o = study.file.optimise.as_ref().expect("validated");
+    ctx.monitor.note(&format!("comparison run: {label}"));
+    let out = optimise_refined(study, ctx, p, o.budget, replayed, run, label)?;
+    let Some(best) = out.best.clone() else {
+        if ctx.interrupted() {
+            return Err(RunError::Interrupted(
+                "the comparison run had no feasible design yet; ".into(),
+            ));
+        }
+        return Err(RunError::Failed(format!(
+            "the comparison run ({label}) found no feasible design ({}: {})",
+            out.status, out.message
+        )));
+    };
+    // the last refinement round certified it already
+    let certified = match out.certified.clone() {
+        Some(c) => c,
+        None => {
+            super::refine::certify_record(study, &out.problem, &best)
+                .map_err(RunError::analysis(
+                    "the comparison optimum cannot be certified",
+                ))?
+                .0
+        }
+    };
+    Ok((out, best, certified))
 }
 
 /// The study's problem optimised with `min_slenderness = s` instead (same start, budget,
@@ -142,37 +202,13 @@ fn variant(
     replayed: &[(usize, Record)],
     run: usize,
 ) -> Result<VariantOptimum, RunError> {
-    let o = study.file.optimise.as_ref().expect("validated");
     let mut p = problem.clone();
     p.min_slenderness = Some(s);
     let label = format!("{} with min_slenderness = {s}", study.name());
-    ctx.monitor.note(&format!("comparison run: {label}"));
-    let out = optimise_refined(study, ctx, &p, o.budget, replayed, run, &label)?;
-    let Some(best) = out.best.clone() else {
-        if ctx.interrupted() {
-            return Err(RunError::Interrupted(
-                "the comparison run had no feasible design yet; ".into(),
-            ));
-        }
-        return Err(RunError::Failed(format!(
-            "the comparison run with min_slenderness = {s} found no feasible design ({}: {})",
-            out.status, out.message
-        )));
-    };
+    let (out, best, certified) = comparison_run(study, ctx, &p, &label, replayed, run)?;
     let p = &out.problem;
     let n_grid = study.samples.len();
     let d = p.design(&best.x);
-    // the last refinement round certified it already
-    let certified = match out.certified.clone() {
-        Some(c) => c,
-        None => {
-            super::refine::certify_record(study, p, &best)
-                .map_err(RunError::analysis(
-                    "the comparison optimum cannot be certified",
-                ))?
-                .0
-        }
-    };
     ctx.monitor.note(&format!(
         "with min_slenderness = {s}: F = {:.3} Hz (certified {:.3}) at {:.3} kg after {} evaluations ({})",
         best.objective.unwrap_or(f64::NAN),
@@ -264,5 +300,50 @@ fn floors_result(problem: &KedProblem, best: &Record) -> Option<crate::results::
         optimum_f1_min_hz: best.per_pose.iter().copied().fold(f64::INFINITY, f64::min),
         optimum_stiffness_min_n_per_um: f.stiffness_min_n_per_um.map(|s| least(j_stiff, s)),
         holds: best.constraints.iter().all(|&c| c >= 0.0),
+        without: None,
+    })
+}
+
+/// The study's problem optimised without its floors (`compare_without_floors`), its optimum
+/// certified and its stiffness at the tool analysed as the report's designs are.
+fn unfloored(
+    study: &Study,
+    ctx: &Context,
+    problem: &KedProblem,
+    replayed: &[(usize, Record)],
+    run: usize,
+) -> Result<crate::results::UnflooredOptimum, RunError> {
+    let mut p = problem.clone();
+    p.floors.f1_min_hz = None;
+    p.floors.stiffness_min_n_per_um = None;
+    let label = format!("{} without its floors", study.name());
+    let (out, best, certified) = comparison_run(study, ctx, &p, &label, replayed, run)?;
+    let d = out.problem.design(&best.x);
+    let report = design_report(study, &out.problem, &d).map_err(RunError::analysis(
+        "the optimum without floors cannot be analysed",
+    ))?;
+    let s = report
+        .stiffness
+        .as_ref()
+        .expect("design_report gives the stiffness");
+    ctx.monitor.note(&format!(
+        "without the floors: F = {:.3} Hz (certified {:.3}) at {:.3} kg, least lateral stiffness {:.4} N/um, after {} evaluations ({})",
+        best.objective.unwrap_or(f64::NAN),
+        certified.certified_hz,
+        best.mass,
+        s.lateral_min.certified_n_per_um,
+        out.evaluations,
+        out.status
+    ));
+    Ok(crate::results::UnflooredOptimum {
+        status: out.status,
+        evaluations: out.evaluations,
+        objective_hz: best.objective.unwrap_or(f64::NAN),
+        mass_kg: best.mass,
+        certified_hz: certified.certified_hz,
+        stiffness_grid_min_n_per_um: s.lateral_min.grid_n_per_um,
+        stiffness_certified_min_n_per_um: s.lateral_min.certified_n_per_um,
+        f1_grid_min_hz: report.objective_hz,
+        design: design_map(&d),
     })
 }

@@ -282,7 +282,7 @@ fn near_records(problem: &KedProblem, history: &[Record], x: &[f64], radius: f64
 }
 
 /// `records` (evaluated on all of `problem`'s poses but the last) completed with f1 and f2 at
-/// the last pose, their objective recomputed (the run they are preloaded into judges their
+/// the last pose (and the floors' values there), their objective recomputed (the run they are preloaded into judges their
 /// feasibility, [`run_solver`]). Designs in parallel, each on its own; the order is kept, so
 /// the result is the same on any number of threads.
 fn extend_records(
@@ -296,10 +296,20 @@ fn extend_records(
             .into_par_iter()
             .map(|mut r| {
                 let fast = FastModel::for_modes(&problem.design(&r.x), problem.model, 2)?;
-                let f = fast.session().frequencies(pose, 2, false)?;
+                let mut s = fast.session();
+                let f = s.frequencies(pose, 2, false)?;
                 r.per_pose.push(f[0]);
                 if !r.second.is_empty() {
                     r.second.push(f[1]);
+                }
+                // the floors at the added pose too (a record judged on fewer would pass them)
+                let floors = &problem.floors;
+                if floors.per_pose() > 0 {
+                    let k = match floors.stiffness_min_n_per_um {
+                        Some(_) => vec![s.stiffness(pose, &floors.load)?.k_n_per_um.lateral_min],
+                        None => vec![],
+                    };
+                    r.constraints.extend(floors.values(&f[..1], &k));
                 }
                 r.objective = agg.apply(&r.per_pose);
                 Ok(r)

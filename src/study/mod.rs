@@ -347,6 +347,10 @@ pub struct OptimiseSpec {
     /// (`[stiffness]`'s tool point, docs/model.md Sect. 8) >= this [N/um]; absent: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stiffness_min_n_per_um: Option<f64>,
+    /// With a floor: also optimise without the floors (same start, budget, refinement) and
+    /// compare the two optima in the report (F, stiffness, mass; default false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub compare_without_floors: bool,
     /// Also optimise with `min_slenderness` set to this value (from the same start, with the
     /// same budget) and compare the two optima in the report; absent: no comparison.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -1413,7 +1417,9 @@ fn validate_optimise(f: &StudyFile, o: &OptimiseSpec, err: &mut dyn FnMut(&str, 
         if !(f.is_finite() && f > 0.0 && f <= 2000.0) {
             err(
                 "optimise.f1_min_hz",
-                format!("f1_min_hz = {f} must lie in (0, 2000] Hz (the key is in Hz, not kHz or rad/s)"),
+                format!(
+                    "f1_min_hz = {f} must lie in (0, 2000] Hz (the key is in Hz, not kHz or rad/s)"
+                ),
             );
         }
     }
@@ -1424,6 +1430,12 @@ fn validate_optimise(f: &StudyFile, o: &OptimiseSpec, err: &mut dyn FnMut(&str, 
                 format!("stiffness_min_n_per_um = {k} must lie in (0, 10000] N/um (the key is in N/um: 1 N/um = 1e6 N/m)"),
             );
         }
+    }
+    if o.compare_without_floors && o.f1_min_hz.is_none() && o.stiffness_min_n_per_um.is_none() {
+        err(
+            "optimise.compare_without_floors",
+            "`compare_without_floors` needs a floor (f1_min_hz or stiffness_min_n_per_um)".into(),
+        );
     }
     if let Some(s) = o.min_slenderness {
         if !(s.is_finite() && s > 0.0 && s <= 100.0) {

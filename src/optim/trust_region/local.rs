@@ -4,6 +4,7 @@
 //! radius updates of `docs/optimiser.md`); [`RunState::local_run`] drives it to the end.
 
 use super::geometry::{self, dist};
+use super::model::Kkt;
 use super::subproblem::{self, Feasible, StepSettings};
 use super::{debug, reduce_rho, Models, RunState, YPoint};
 use crate::optim::solver::Status;
@@ -321,12 +322,7 @@ impl RunState<'_, '_> {
                         st.delta = st.rho;
                     }
                     let improved = p.f > fopt;
-                    let pts: Vec<Vec<f64>> = st.y.iter().map(|q| q.u.clone()).collect();
-                    replaced = if st.y.iter().any(|q| dist(&q.u, &u) <= 1e-14) {
-                        None
-                    } else {
-                        geometry::replaced_point(&kkt, &pts, st.kopt, &u, improved, st.rho)
-                    };
+                    replaced = slot_for(&kkt, st, &u, improved);
                     if let Some(k) = replaced {
                         st.y[k] = p;
                         if improved {
@@ -343,17 +339,10 @@ impl RunState<'_, '_> {
                     // point tells the models where the constraint is, so it joins the set as
                     // a probe does (never the centre); shrink as for a poor step
                     st.delta = (0.5 * st.delta).min(dnorm).max(st.rho);
-                    let pts: Vec<Vec<f64>> = st.y.iter().map(|q| q.u.clone()).collect();
-                    replaced = if st.y.iter().any(|q| dist(&q.u, &u) <= 1e-14) {
-                        None
-                    } else {
-                        geometry::replaced_point(&kkt, &pts, st.kopt, &u, false, st.rho)
-                    };
-                    if let Some(k) = replaced {
+                    if let Some(k) = slot_for(&kkt, st, &u, false) {
                         st.y[k] = p;
                     }
                     // (not a gain: the step counts as poor below)
-                    replaced = None;
                 }
                 _ => {
                     // the evaluation failed: shrink as for a poor step
@@ -473,4 +462,14 @@ impl RunState<'_, '_> {
         };
         self.geometry_eval(y, kopt, Some(k), u)
     }
+}
+
+/// The slot of the set that the evaluated step `u` takes (Powell's choice,
+/// [`geometry::replaced_point`]); none where `u` is already a point of the set.
+fn slot_for(kkt: &Kkt, st: &LocalRun, u: &[f64], improved: bool) -> Option<usize> {
+    if st.y.iter().any(|q| dist(&q.u, u) <= 1e-14) {
+        return None;
+    }
+    let pts: Vec<Vec<f64>> = st.y.iter().map(|q| q.u.clone()).collect();
+    geometry::replaced_point(kkt, &pts, st.kopt, u, improved, st.rho)
 }
