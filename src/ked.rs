@@ -82,10 +82,10 @@ impl Floors {
         let n = self.per_pose().max(1);
         let (p, j) = (k / n, k % n);
         let what = if self.f1_min_hz.is_some() && j == 0 {
-            format!("f1 floor {:.3} Hz", self.f1_min_hz.unwrap_or(0.0))
+            format!("f1 floor {} Hz", self.f1_min_hz.unwrap_or(0.0))
         } else {
             format!(
-                "stiffness floor {:.3} N/um",
+                "stiffness floor {} N/um",
                 self.stiffness_min_n_per_um.unwrap_or(0.0)
             )
         };

@@ -138,3 +138,42 @@ fn floors_out_of_range_are_refused() {
         common::assert_refused(&src, key);
     }
 }
+
+/// `kedopt eval` under a floor: the per-pose stiffness comes back, and a design below the floor
+/// is infeasible with the floor and the pose named (thin links: 2.48 N/um against 3.7829).
+#[test]
+fn eval_names_a_broken_floor() {
+    use std::io::Write;
+    let mut child = common::kedopt()
+        .args(["eval", "studies/optimise-stiff.toml"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "{{\"x\": {{}}}}").unwrap();
+    writeln!(stdin, "{{\"x\": {{\"link.w\": 0.0095}}}}").unwrap();
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let k = |v: &serde_json::Value| -> Vec<f64> {
+        v["stiffness_lateral_min_n_per_um"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    // Table 1 itself: at its own worst case, above the floor rounded down from it
+    assert_eq!(lines[0]["feasible"], true, "{}", lines[0]);
+    assert_eq!(k(&lines[0]).len(), 49);
+    assert_eq!(lines[1]["feasible"], false);
+    let v = lines[1]["violation"].as_str().unwrap();
+    assert!(v.contains("stiffness floor 3.7829 N/um at pose"), "{v}");
+    assert!(k(&lines[1]).iter().cloned().fold(f64::INFINITY, f64::min) < 3.7829);
+}

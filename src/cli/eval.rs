@@ -22,7 +22,8 @@ The objective as a JSON-lines protocol for external solvers (stdin -> stdout).
 `--describe` prints one object and exits:
   {\"variables\": [{\"name\", \"lower\", \"upper\", \"start\"}, ...],
    \"mass_max_kg\", \"min_clearance_m\" (the least clearance every rule pair of members
-   must keep over the continuous workspace), \"poses\" (how many), \"pose_list\": [{\"index\", \"theta1_deg\",
+   must keep over the continuous workspace), \"f1_min_hz\" and \"stiffness_min_n_per_um\" (the
+   floors at every pose, null where none), \"poses\" (how many), \"pose_list\": [{\"index\", \"theta1_deg\",
    \"theta2_deg\", \"w_x\", \"w_y\"}, ...] (in the order of f1_hz)}
 
 Otherwise every stdin line is one design and gets exactly one stdout line, flushed:
@@ -32,10 +33,12 @@ Otherwise every stdin line is one design and gets exactly one stdout line, flush
         \"f1_hz\": [f1 at every pose], \"error\": null or why the line was not evaluated,
         \"clearance_m\": the least clearance of the members over the continuous workspace
         (negative: they overlap by that depth; null where the geometry is impossible),
+        \"stiffness_lateral_min_n_per_um\": with a stiffness floor, the least lateral stiffness
+        at the tool at every pose (else null),
         \"violation\": null or which bounds/constraints the design breaks, \"time_s\"}
 
-A design outside its bounds, over the mass cap, below min_clearance_m or breaking a
-[[optimise.linear]] constraint is
+A design outside its bounds, over the mass cap, below min_clearance_m, below a floor at a
+pose or breaking a [[optimise.linear]] constraint is
 still evaluated, with feasible = false and `violation` naming each broken bound or
 constraint. A malformed or blank line, a key given twice, a key other than `x` gets an
 answer with `error` set; the stream goes on.
@@ -46,6 +49,8 @@ pub fn describe(problem: &KedProblem, study: &Study) -> Value {
         "variables": problem.keys.iter().enumerate().map(|(i, k)| json!({"name": k, "lower": problem.lower[i], "upper": problem.upper[i], "start": problem.start[i]})).collect::<Vec<_>>(),
         "mass_max_kg": problem.mass_max,
         "min_clearance_m": problem.clearance.floor,
+        "f1_min_hz": problem.floors.f1_min_hz,
+        "stiffness_min_n_per_um": problem.floors.stiffness_min_n_per_um,
         "poses": problem.poses.len(),
         "pose_list": study.samples.iter().enumerate().map(|(i, s)| json!({
             "index": i,
@@ -292,7 +297,7 @@ pub fn eval(study: &Study, describe_only: bool, exec: &Executor) -> Result<(), C
     if o.refine_poses || o.compare_slenderness.is_some() {
         // a log line (stderr): stdout carries only the protocol
         eprintln!(
-            "note: {}: `kedopt eval` evaluates the study's {} grid poses as written; refine_poses and compare_slenderness apply to `kedopt run` only",
+            "note: {}: `kedopt eval` evaluates the study's {} grid poses as written; refine_poses, compare_slenderness and compare_without_floors apply to `kedopt run` only",
             study.path.display(),
             problem.poses.len()
         );
