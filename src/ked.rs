@@ -77,6 +77,25 @@ impl Floors {
         out
     }
 
+    /// The least lateral stiffness at the tool at every pose [N/um], from a record's constraint
+    /// values (`(c + 1) floor`); `None` without a stiffness floor.
+    pub fn stiffness_values(&self, constraints: &[f64]) -> Option<Vec<f64>> {
+        let s = self.stiffness_min_n_per_um?;
+        let per = self.per_pose();
+        let j = usize::from(self.f1_min_hz.is_some());
+        Some(
+            (0..constraints.len() / per)
+                .map(|p| (constraints[p * per + j] + 1.0) * s)
+                .collect(),
+        )
+    }
+
+    /// The least of [`Floors::stiffness_values`] [N/um].
+    pub fn least_stiffness(&self, constraints: &[f64]) -> Option<f64> {
+        self.stiffness_values(constraints)
+            .map(|v| v.into_iter().fold(f64::INFINITY, f64::min))
+    }
+
     /// Which floor and pose constraint value `k` is.
     pub fn name(&self, k: usize, poses: &[Pose]) -> String {
         let n = self.per_pose().max(1);

@@ -177,3 +177,49 @@ fn eval_names_a_broken_floor() {
     assert!(v.contains("stiffness floor 3.7829 N/um at pose"), "{v}");
     assert!(k(&lines[1]).iter().cloned().fold(f64::INFINITY, f64::min) < 3.7829);
 }
+
+/// A Pareto sweep under a stiffness floor (the ci-pareto study, floor at Table 1's own worst
+/// case 3.7829 N/um): the lightest cap's start (Table 1 scaled to 18 kg) breaks it, phase 1
+/// moves it; every front point keeps the floor at every grid pose by the dense static path,
+/// and the report's front table shows the column.
+#[test]
+fn pareto_front_under_a_stiffness_floor() {
+    let floor = 3.7829;
+    let text = std::fs::read_to_string("studies/ci-pareto.toml")
+        .unwrap()
+        .replace("name = \"ci-pareto\"", "name = \"ci-pareto-floor\"")
+        .replace(
+            "[optimise]\n",
+            &format!("[optimise]\nstiffness_min_n_per_um = {floor}\n"),
+        );
+    let (dir, md) = common::run_study_text("pareto-floor", &text);
+    assert!(md.contains("(grid; floor 3.7829)"), "{md}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
+            .unwrap();
+    let study = kedopt::study::Study::load(dir.join("pareto-floor.toml")).unwrap();
+    let load = study.tool_load();
+    let front = r["front"].as_array().unwrap();
+    assert!(front.len() >= 3, "{}", r["front"]);
+    for p in front {
+        let mut d = study.design().clone();
+        for (k, v) in p["design"].as_object().unwrap() {
+            d.set(k, v.as_f64().unwrap()).unwrap();
+        }
+        let least = study
+            .samples
+            .iter()
+            .map(|s| {
+                kedopt::analysis::tool_stiffness_dense(&d, s.pose, study.model(), &load)
+                    .unwrap()
+                    .k_n_per_um
+                    .lateral_min
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            least >= floor * (1.0 - 1e-8),
+            "cap {}: least lateral stiffness {least} N/um < {floor}",
+            p["cap_kg"]
+        );
+    }
+}

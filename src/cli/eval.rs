@@ -175,13 +175,7 @@ pub fn answer(study: &Study, problem: &KedProblem, line: &str) -> Value {
                 (v, None) => v,
                 (v, Some(_)) => v,
             };
-            let per = inner.floors.per_pose();
-            let stiffness: Option<Vec<f64>> = inner.floors.stiffness_min_n_per_um.map(|s| {
-                let j = usize::from(inner.floors.f1_min_hz.is_some());
-                (0..per_pose.len())
-                    .map(|p| (constraints[p * per + j] + 1.0) * s)
-                    .collect()
-            });
+            let stiffness = inner.floors.stiffness_values(&constraints);
             json!({
                 "objective": obj,
                 "mass_kg": mass,

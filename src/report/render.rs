@@ -1125,6 +1125,17 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
         "status".into(),
         "evals".into(),
     ];
+    // under a stiffness floor: each point's least lateral stiffness over the floor's poses
+    let stiff = r.front.iter().any(|p| p.stiffness_min_n_per_um.is_some());
+    if stiff {
+        header.insert(
+            5,
+            format!(
+                "least lateral stiffness [N/um] (grid; floor {})",
+                r.stiffness_min_n_per_um.unwrap_or(f64::NAN)
+            ),
+        );
+    }
     header.extend(keys.iter().map(|k| format!("`{k}`")));
     if !r.variables.is_empty() {
         header.push("at a bound".into());
@@ -1143,6 +1154,13 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
                 p.status.to_string(),
                 p.evaluations.to_string(),
             ];
+            if stiff {
+                v.insert(
+                    5,
+                    p.stiffness_min_n_per_um
+                        .map_or("-".into(), |k| format!("{k:.4}")),
+                );
+            }
             v.extend(keys.iter().map(|k| format!("{:.4}", p.design[k])));
             if !r.variables.is_empty() {
                 let at = front_point_at_bounds(&r.variables, &p.design);
@@ -1154,6 +1172,20 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     md.push_str(&md_table(&hdr, &rows));
     md.push_str("\nLengths in m.\n");
+    let floors: Vec<String> = [
+        r.f1_min_hz.map(|f| format!("f1 >= {f} Hz")),
+        r.stiffness_min_n_per_um
+            .map(|k| format!("least lateral stiffness at the tool >= {k} N/um")),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if !floors.is_empty() {
+        md.push_str(&format!(
+            "\nEvery cap kept {} at every pose (floors, docs/optimiser.md, \"Black-box constraints\"); a cap whose start broke them began with phase 1.\n",
+            floors.join(" and ")
+        ));
+    }
     if !r.constraints.is_empty() {
         md.push_str(&format!(
             "\n## Constraints at the chosen optimum (cap {:.3} kg)\n\n",

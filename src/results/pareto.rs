@@ -24,6 +24,10 @@ pub struct FrontPoint {
     /// The least clearance of this design's rule pairs over the continuous workspace [m].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clearance_m: Option<f64>,
+    /// With a stiffness floor: this design's least lateral stiffness at the tool over the
+    /// poses the floor was imposed at [N/um].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_min_n_per_um: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -74,6 +78,12 @@ pub struct ParetoResults {
     /// constraints; empty when it is feasible.
     #[serde(default)]
     pub baseline_violations: Vec<String>,
+    /// `[optimise] f1_min_hz` and `stiffness_min_n_per_um`: the floors every cap kept at
+    /// every pose (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f1_min_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_min_n_per_um: Option<f64>,
     /// The tolerances `kedopt check` applies when this file is the baseline (absent in
     /// files written before: check then uses the same built-in rules).
     #[serde(default)]

@@ -287,18 +287,12 @@ fn floors_result(problem: &KedProblem, best: &Record) -> Option<crate::results::
         return None;
     }
     let poses = best.constraints.len() / per;
-    let least = |j: usize, floor: f64| {
-        (0..poses)
-            .map(|p| (best.constraints[p * per + j] + 1.0) * floor)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let j_stiff = usize::from(f.f1_min_hz.is_some());
     Some(crate::results::FloorsResult {
         f1_min_hz: f.f1_min_hz,
         stiffness_min_n_per_um: f.stiffness_min_n_per_um,
         poses,
         optimum_f1_min_hz: best.per_pose.iter().copied().fold(f64::INFINITY, f64::min),
-        optimum_stiffness_min_n_per_um: f.stiffness_min_n_per_um.map(|s| least(j_stiff, s)),
+        optimum_stiffness_min_n_per_um: f.least_stiffness(&best.constraints),
         holds: best.constraints.iter().all(|&c| c >= 0.0),
         without: None,
     })

@@ -79,6 +79,7 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
             evaluations: own.iter().filter(|r| r.was_evaluated()).count(),
             certified_hz: None,
             clearance_m: None,
+            stiffness_min_n_per_um: problem.floors.least_stiffness(&b.constraints),
         });
         if let Some(b) = &out.outcome.best {
             start = b.x.clone();
@@ -185,6 +186,8 @@ pub fn run(study: &Study, ctx: &Context) -> Result<Finished<ParetoResults>, RunE
         baseline,
         chosen,
         cloud_over_cap: Some(cloud_over_cap),
+        f1_min_hz: base_problem.floors.f1_min_hz,
+        stiffness_min_n_per_um: base_problem.floors.stiffness_min_n_per_um,
         variables: names
             .iter()
             .enumerate()
@@ -238,6 +241,7 @@ mod tests {
             evaluations: 0,
             certified_hz: None,
             clearance_m: None,
+            stiffness_min_n_per_um: None,
         }
     }
 
