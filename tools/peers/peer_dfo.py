@@ -17,6 +17,10 @@ What every solver is given, alike:
       mass       mass_max_kg - mass_kg            [kg]
       clearance  clearance_m - min_clearance_m    [m]   only if --describe has min_clearance_m;
                                                         clearance_m = null counts as -1 m
+      f1 floor   min over poses f1 / f1_min_hz - 1         only if --describe has f1_min_hz
+      stiffness  min over poses k / stiffness_min - 1      only if --describe has
+                 (k: stiffness_lateral_min_n_per_um)       stiffness_min_n_per_um
+                 a design kedopt cannot evaluate counts as -1 for both floors
   * BUDGET distinct evaluations at most (repeated points are answered from a cache).
 Whether a point is feasible is kedopt's word (the answer's `feasible`), not the driver's.
 
@@ -67,7 +71,11 @@ class Kedopt:
         self.mass_max = float(info["mass_max_kg"])
         # older kedopt has no clearance: then the mass is the only constraint
         self.min_clearance = info.get("min_clearance_m")
-        self.constraints = ["mass"] + ([] if self.min_clearance is None else ["clearance"])
+        self.f1_min = info.get("f1_min_hz")
+        self.k_min = info.get("stiffness_min_n_per_um")
+        self.constraints = (["mass"] + ([] if self.min_clearance is None else ["clearance"])
+                            + ([] if self.f1_min is None else ["f1 floor"])
+                            + ([] if self.k_min is None else ["stiffness floor"]))
         self.proc = subprocess.Popen([binary, "eval", study], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, text=True, bufsize=1)
         self.seen = {}             # design (rounded) -> (F, constraint values)
@@ -102,6 +110,12 @@ class Kedopt:
         if self.min_clearance is not None:
             c = a.get("clearance_m")
             g.append((NO_CLEARANCE if c is None else float(c)) - float(self.min_clearance))
+        if self.f1_min is not None:
+            f1 = a.get("f1_hz") or []
+            g.append(min(f1) / float(self.f1_min) - 1.0 if f1 else -1.0)
+        if self.k_min is not None:
+            k = a.get("stiffness_lateral_min_n_per_um") or []
+            g.append(min(k) / float(self.k_min) - 1.0 if k else -1.0)
         if a.get("feasible") is True and a.get("objective") is not None and F > self.best_F:
             self.best_F, self.best_x = F, dict(zip(self.keys, map(float, x)))
         self.trace.append(self.best_F)
