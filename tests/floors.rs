@@ -223,3 +223,36 @@ fn pareto_front_under_a_stiffness_floor() {
         );
     }
 }
+
+/// A frequency floor under the mean objective (ci study, `objective = "mean"`, whose optimum
+/// without the floor has 145.997 Hz at its worst pose): with `f1_min_hz = 146.2` the optimum
+/// keeps f1 >= 146.2 Hz at every grid pose by the dense oracle (`pose_frequencies_dense`: its
+/// own assembly and a full dense eigendecomposition, independent of the fast path, which it
+/// matches to 1e-9), and the floor binds (within 0.05 %).
+#[test]
+fn frequency_floor_under_the_mean_objective() {
+    let floor = 146.2;
+    let text = std::fs::read_to_string("studies/ci.toml")
+        .unwrap()
+        .replace("name = \"ci\"", "name = \"ci-mean-floor\"")
+        .replace("objective = \"min\"", "objective = \"mean\"")
+        .replace("budget = 60", &format!("budget = 150\nf1_min_hz = {floor}"));
+    let (dir, md) = common::run_study_text("mean-floor", &text);
+    assert!(md.contains("| f1 | >= 146.200 Hz |"), "{md}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
+            .unwrap();
+    assert_eq!(r["floors"]["holds"], true, "{}", r["floors"]);
+    let study = kedopt::study::Study::load(dir.join("mean-floor.toml")).unwrap();
+    let mut d = study.design().clone();
+    for (k, v) in r["design"].as_object().unwrap() {
+        d.set(k, v.as_f64().unwrap()).unwrap();
+    }
+    let least = study
+        .samples
+        .iter()
+        .map(|s| kedopt::analysis::pose_frequencies_dense(&d, s.pose, study.model(), 1).unwrap()[0])
+        .fold(f64::INFINITY, f64::min);
+    assert!(least >= floor * (1.0 - 1e-8), "least f1 {least} Hz < {floor}");
+    assert!(least <= floor * 1.0005, "the floor should bind: least f1 {least} Hz");
+}
