@@ -6,6 +6,52 @@ mod common;
 use kedopt::optim::trust_region::{TrSettings, TrustRegion};
 use kedopt::optim::{EvalOutcome, Evaluator, Problem, Solver};
 
+/// `kedopt run` on the study `text` (as `<name>.toml`): the study as loaded, its results.json
+/// and its report's Markdown.
+fn run(name: &str, text: &str) -> (kedopt::study::Study, serde_json::Value, String) {
+    let (dir, md) = common::run_study_text(name, text);
+    let r = serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
+        .unwrap();
+    let study = kedopt::study::Study::load(dir.join(format!("{name}.toml"))).unwrap();
+    (study, r, md)
+}
+
+/// The study's design with the values of a results `design` object.
+fn design_of(
+    study: &kedopt::study::Study,
+    design: &serde_json::Value,
+) -> kedopt::mechanism::Design {
+    let mut d = study.design().clone();
+    for (k, v) in design.as_object().unwrap() {
+        d.set(k, v.as_f64().unwrap()).unwrap();
+    }
+    d
+}
+
+/// The least of `value` over the study's grid poses.
+fn grid_least(
+    study: &kedopt::study::Study,
+    value: impl Fn(kedopt::kinematics::Pose) -> f64,
+) -> f64 {
+    study
+        .samples
+        .iter()
+        .map(|s| value(s.pose))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The least lateral stiffness at the tool over the grid by the dense static path
+/// (`tool_stiffness_dense`: its own assembly, joint elimination and Cholesky).
+fn dense_least_stiffness(study: &kedopt::study::Study, d: &kedopt::mechanism::Design) -> f64 {
+    let load = study.tool_load();
+    grid_least(study, |p| {
+        kedopt::analysis::tool_stiffness_dense(d, p, study.model(), &load)
+            .unwrap()
+            .k_n_per_um
+            .lateral_min
+    })
+}
+
 /// Maximise x1 + x2 subject to the black-box constraint 1 - x1^2 - x2^2 >= 0 (known to the
 /// solver only through evaluations), bounds [-1.5, 1.5]^2, no mass. Closed form (Lagrange):
 /// x = (1, 1) / sqrt 2, F = sqrt 2.
@@ -87,33 +133,15 @@ fn stiffness_floor_binds_and_holds_at_every_grid_pose() {
                 "budget = 150\nstiffness_min_n_per_um = {floor}\ncompare_without_floors = true\nrefine_poses = true"
             ),
         );
-    let (dir, md) = common::run_study_text("floor", &text);
+    let (study, r, md) = run("floor", &text);
     assert!(md.contains("## Floors at every pose"), "{md}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
-            .unwrap();
     assert_eq!(r["floors"]["holds"], true, "{}", r["floors"]);
     assert!(md.contains("**With and without the floors**"), "{md}");
     let without = r["floors"]["without"]["stiffness_grid_min_n_per_um"]
         .as_f64()
         .unwrap();
     assert!(without < floor, "without the floor: {without} N/um");
-    let study = kedopt::study::Study::load(dir.join("floor.toml")).unwrap();
-    let mut d = study.design().clone();
-    for (k, v) in r["design"].as_object().unwrap() {
-        d.set(k, v.as_f64().unwrap()).unwrap();
-    }
-    let load = study.tool_load();
-    let least = study
-        .samples
-        .iter()
-        .map(|s| {
-            kedopt::analysis::tool_stiffness_dense(&d, s.pose, study.model(), &load)
-                .unwrap()
-                .k_n_per_um
-                .lateral_min
-        })
-        .fold(f64::INFINITY, f64::min);
+    let least = dense_least_stiffness(&study, &design_of(&study, &r["design"]));
     assert!(
         least >= floor * (1.0 - 1e-8),
         "least lateral stiffness {least} N/um < {floor}"
@@ -192,30 +220,12 @@ fn pareto_front_under_a_stiffness_floor() {
             "[optimise]\n",
             &format!("[optimise]\nstiffness_min_n_per_um = {floor}\n"),
         );
-    let (dir, md) = common::run_study_text("pareto-floor", &text);
+    let (study, r, md) = run("pareto-floor", &text);
     assert!(md.contains("(grid; floor 3.7829)"), "{md}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
-            .unwrap();
-    let study = kedopt::study::Study::load(dir.join("pareto-floor.toml")).unwrap();
-    let load = study.tool_load();
     let front = r["front"].as_array().unwrap();
     assert!(front.len() >= 3, "{}", r["front"]);
     for p in front {
-        let mut d = study.design().clone();
-        for (k, v) in p["design"].as_object().unwrap() {
-            d.set(k, v.as_f64().unwrap()).unwrap();
-        }
-        let least = study
-            .samples
-            .iter()
-            .map(|s| {
-                kedopt::analysis::tool_stiffness_dense(&d, s.pose, study.model(), &load)
-                    .unwrap()
-                    .k_n_per_um
-                    .lateral_min
-            })
-            .fold(f64::INFINITY, f64::min);
+        let least = dense_least_stiffness(&study, &design_of(&study, &p["design"]));
         assert!(
             least >= floor * (1.0 - 1e-8),
             "cap {}: least lateral stiffness {least} N/um < {floor}",
@@ -237,22 +247,19 @@ fn frequency_floor_under_the_mean_objective() {
         .replace("name = \"ci\"", "name = \"ci-mean-floor\"")
         .replace("objective = \"min\"", "objective = \"mean\"")
         .replace("budget = 60", &format!("budget = 150\nf1_min_hz = {floor}"));
-    let (dir, md) = common::run_study_text("mean-floor", &text);
+    let (study, r, md) = run("mean-floor", &text);
     assert!(md.contains("| f1 | >= 146.200 Hz |"), "{md}");
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("out/results.json")).unwrap())
-            .unwrap();
     assert_eq!(r["floors"]["holds"], true, "{}", r["floors"]);
-    let study = kedopt::study::Study::load(dir.join("mean-floor.toml")).unwrap();
-    let mut d = study.design().clone();
-    for (k, v) in r["design"].as_object().unwrap() {
-        d.set(k, v.as_f64().unwrap()).unwrap();
-    }
-    let least = study
-        .samples
-        .iter()
-        .map(|s| kedopt::analysis::pose_frequencies_dense(&d, s.pose, study.model(), 1).unwrap()[0])
-        .fold(f64::INFINITY, f64::min);
-    assert!(least >= floor * (1.0 - 1e-8), "least f1 {least} Hz < {floor}");
-    assert!(least <= floor * 1.0005, "the floor should bind: least f1 {least} Hz");
+    let d = design_of(&study, &r["design"]);
+    let least = grid_least(&study, |p| {
+        kedopt::analysis::pose_frequencies_dense(&d, p, study.model(), 1).unwrap()[0]
+    });
+    assert!(
+        least >= floor * (1.0 - 1e-8),
+        "least f1 {least} Hz < {floor}"
+    );
+    assert!(
+        least <= floor * 1.0005,
+        "the floor should bind: least f1 {least} Hz"
+    );
 }
