@@ -36,7 +36,7 @@ fn main() {
             cols.iter().map(|&c| f.get(c)?.parse().ok()).collect()
         })
         .collect();
-    let (mut test, mut vals, mut grads) = (vec![], vec![], vec![]);
+    let (mut test, mut vals, mut grads, mut again) = (vec![], vec![], vec![], vec![]);
     let mut refused = 0;
     for _ in 0..repeats {
         let problem = kedopt::ked::KedProblem::from_study(&study);
@@ -52,13 +52,19 @@ fn main() {
                 std::hint::black_box(&junk);
             }
             let t0 = std::time::Instant::now();
-            let d = problem.design(x);
-            if d.check_geometry().is_ok() && problem.clearance.check(x, &d).is_err() {
+            if problem.explicit_check(x).is_err() {
                 refused += 1;
             }
             spent += t0.elapsed().as_secs_f64();
         }
         test.push(spent);
+        // the same designs again: the memo's answers (a Pareto run re-judges every earlier
+        // cap's records against its own cap)
+        let t3 = std::time::Instant::now();
+        for x in &xs {
+            std::hint::black_box(problem.explicit_check(x).is_err());
+        }
+        again.push(t3.elapsed().as_secs_f64());
         let t1 = std::time::Instant::now();
         for x in &xs {
             std::hint::black_box(problem.explicit_values(x));
@@ -71,6 +77,14 @@ fn main() {
         grads.push(t2.elapsed().as_secs_f64());
     }
     let n = xs.len() as f64;
+    let least = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min) * 1e6 / n;
+    eprintln!(
+        "least of {repeats}: exact test {:.1} us, known design {:.2} us, row values {:.1} us, rows with gradients {:.1} us",
+        least(&test),
+        least(&again),
+        least(&vals),
+        least(&grads)
+    );
     println!(
         "{} designs, {refused} refused; medians of {repeats}: exact test {:.1} us a design, row values {:.1} us, rows with gradients {:.1} us",
         xs.len(),

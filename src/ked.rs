@@ -4,7 +4,7 @@
 use crate::analysis::workspace_frequencies_on;
 use crate::exec::Executor;
 use crate::kinematics::Pose;
-use crate::mechanism::{Design, ModelSpec};
+use crate::mechanism::{Design, Field, ModelSpec};
 use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -42,6 +42,10 @@ pub struct KedProblem {
     /// `[optimise] f1_min_hz` and `stiffness_min_n_per_um`: floors at every pose, the
     /// evaluation's black-box constraints ([`Floors`]).
     pub floors: Floors,
+    /// `keys` resolved once ([`Field::of`]), each with the key it was resolved from: a design
+    /// is built from its variables thousands of times a run, and parsing the keys each time
+    /// cost ten times the build (a key changed since is parsed again).
+    fields: (Vec<&'static str>, Vec<Field>),
 }
 
 /// Floors at every grid pose, checked by the evaluation itself (black-box constraints,
@@ -187,6 +191,30 @@ fn members_of<'a>(rows: impl Iterator<Item = &'a CriticalRow>) -> Vec<usize> {
     m
 }
 
+thread_local! {
+    /// Open [`Spending`] guards on this thread (only the outermost one times).
+    static SPENDING: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// A timing guard of [`ClearanceConstraint::spending`].
+pub struct Spending<'a> {
+    spent: &'a [std::sync::atomic::AtomicU64; 4],
+    k: usize,
+    t0: Option<std::time::Instant>,
+}
+
+impl Drop for Spending<'_> {
+    fn drop(&mut self) {
+        SPENDING.with(|d| d.set(d.get() - 1));
+        if let Some(t0) = self.t0 {
+            self.spent[2 * self.k].fetch_add(
+                t0.elapsed().as_nanos() as u64,
+                std::sync::atomic::Ordering::Relaxed,
+            );
+        }
+    }
+}
+
 /// Rows memoised (the last points asked for).
 const ROW_MEMO: usize = 8;
 
@@ -282,22 +310,34 @@ impl ClearanceConstraint {
         }
     }
 
-    fn spend(&self, k: usize, t0: std::time::Instant) {
-        use std::sync::atomic::Ordering::Relaxed;
-        self.spent[2 * k].fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
-        self.spent[2 * k + 1].fetch_add(1, Relaxed);
+    /// Counts one search (`k` = 0) or row evaluation (1) made (a memo's answer is not one).
+    fn count(&self, k: usize) {
+        self.spent[2 * k + 1].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Times what the constraint costs the caller from now to the guard's drop into counter
+    /// `k` (0: workspace tests, 1: rows): the whole call, its design's construction and its
+    /// memo's lookups included. Only the outermost guard on a thread counts (a test that
+    /// learns rows is timed once).
+    pub fn spending(&self, k: usize) -> Spending<'_> {
+        let outer = SPENDING.with(|d| d.replace(d.get() + 1)) == 0;
+        Spending {
+            spent: &self.spent,
+            k,
+            t0: outer.then(std::time::Instant::now),
+        }
     }
 
     /// The pairs' least clearances of `design` that the exact test needs (refined wherever
     /// they may come below the floor), memoised by the variable vector `x`.
     pub fn minima(&self, x: &[f64], design: &Design) -> Vec<PairMinimum> {
+        let _t = self.spending(0);
         let key = crate::optim::evaluator::cache_key(x);
         if let Some(v) = self.memo.lock().expect("memo").get(&key) {
             return v.clone();
         }
-        let t0 = std::time::Instant::now();
+        self.count(0);
         let v = self.search.search(design, self.floor + CLEARANCE_SAFETY);
-        self.spend(0, t0);
         self.memo.lock().expect("memo").insert(key, v.clone());
         v
     }
@@ -305,36 +345,52 @@ impl ClearanceConstraint {
     /// The pairs of `design` that may come below the floor, refined (the pairs [`Self::minima`]
     /// refines, the same values), memoised by `x`: the exact test needs no more, and near
     /// designs already searched it sweeps only the pairs their sweeps cannot rule out.
-    fn refined(&self, x: &[f64], design: &Design) -> Vec<PairMinimum> {
+    /// `design` builds `x`'s design (`None`: impossible geometry, no verdict), needed only
+    /// where the memo has no answer.
+    fn refined(
+        &self,
+        x: &[f64],
+        design: impl FnOnce() -> Option<Design>,
+    ) -> Option<Vec<PairMinimum>> {
         let key = crate::optim::evaluator::cache_key(x);
         if let Some(v) = self.verdicts.lock().expect("verdicts").get(&key) {
-            return v.clone();
+            return Some(v.clone());
         }
-        let t0 = std::time::Instant::now();
-        // a copy of the traces (shared data), so that other threads' tests go on meanwhile
-        let mut traces = self.traces.lock().expect("traces").clone();
-        let v = self
-            .search
-            .refined(design, self.floor + CLEARANCE_SAFETY, &mut traces);
-        *self.traces.lock().expect("traces") = traces;
-        self.spend(0, t0);
+        let design = design()?;
+        self.count(0);
+        // The traces are updated in place under their lock: the solver thread screens its
+        // designs one by one (`Evaluator::screen_hard`), so another test waiting here is rare,
+        // and a copy per test (then dropped) cost more than the lock ever did.
+        let v = {
+            let mut traces = self.traces.lock().expect("traces");
+            self.search
+                .refined(&design, self.floor + CLEARANCE_SAFETY, &mut traces)
+        };
         self.verdicts
             .lock()
             .expect("verdicts")
             .insert(key, v.clone());
-        v
+        Some(v)
     }
 
     /// The exact test: the design's least clearance at least the floor (plus
     /// [`CLEARANCE_SAFETY`]); `x` keys the memo.
     pub fn check(&self, x: &[f64], design: &Design) -> Result<(), String> {
-        let m = self.refined(x, design);
+        self.check_with(x, || Some(design.clone()))
+    }
+
+    /// [`Self::check`] with `x`'s design built only where the memo has no verdict; a design
+    /// of impossible geometry (`None`) passes (it is screened as such before this matters).
+    fn check_with(&self, x: &[f64], design: impl FnOnce() -> Option<Design>) -> Result<(), String> {
+        let Some(m) = self.refined(x, design) else {
+            return Ok(());
+        };
         let l = least(&m);
         if l.is_some_and(|l| l.clearance < self.floor + CLEARANCE_SAFETY) {
             // A design the rows let through but the workspace test refuses: its worst poses
             // become rows, or the solver would propose it again (the exchange method). The
             // solver calls this in its own deterministic order, also when resumed.
-            self.learn(x, design);
+            self.learn_from(&m);
         }
         match l {
             Some(l) if l.clearance < self.floor + CLEARANCE_SAFETY => Err(format!(
@@ -349,8 +405,15 @@ impl ClearanceConstraint {
         }
     }
 
-    fn learn(&self, x: &[f64], design: &Design) {
-        let m = self.refined(x, design);
+    fn learn(&self, x: &[f64], design: impl FnOnce() -> Option<Design>) {
+        if let Some(m) = self.refined(x, design) {
+            self.learn_from(&m);
+        }
+    }
+
+    /// Rows at the refined pairs' minima below the row band (a pair at most
+    /// `ROWS_PER_PAIR` poses, none twice).
+    fn learn_from(&self, m: &[PairMinimum]) {
         let mut guard = self.critical.lock().expect("rows");
         // (a snapshot held by a row evaluation meanwhile keeps its own copy)
         let crit = Arc::make_mut(&mut guard);
@@ -386,7 +449,14 @@ impl ClearanceConstraint {
 
     /// The first row (in the order of [`Self::rows`]) whose value is below `-tol`: a row's
     /// exact clearance is computed only where its cheap lower bounds do not show it held.
-    fn first_violation(&self, x: &[f64], design: &Design, tol: f64) -> Option<f64> {
+    /// `design` builds `x`'s design, or `None` where its geometry is impossible (no row then);
+    /// a memo's answer needs none.
+    fn first_violation(
+        &self,
+        x: &[f64],
+        design: impl FnOnce() -> Option<Design>,
+        tol: f64,
+    ) -> Option<f64> {
         // (under the lock: a run's rows are its own, and this is short)
         let crit = self.critical.lock().expect("rows");
         if crit.is_empty() {
@@ -403,10 +473,11 @@ impl ClearanceConstraint {
                 return v;
             }
         }
-        let t0 = std::time::Instant::now();
+        let design = design()?;
+        self.count(1);
         let solids = self
             .scratch
-            .with_members_of(design, &members_of(crit.iter()));
+            .with_members_of(&design, &members_of(crit.iter()));
         // a clearance at least this leaves its row's value above -tol (with room for the
         // rounding of the subtraction)
         let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
@@ -416,7 +487,6 @@ impl ClearanceConstraint {
             let value = c - self.floor - CLEARANCE_SAFETY;
             (value < ROW_BAND && !(value >= -tol)).then_some(value)
         });
-        self.spend(1, t0);
         self.violations
             .lock()
             .expect("violation memo")
@@ -426,12 +496,13 @@ impl ClearanceConstraint {
     }
 
     /// The rows at the learnt poses, with one-sided-difference gradients in `keys` where
-    /// `gradients` (timed into [`ClearanceConstraint::cost`]).
+    /// `gradients`; `design` builds `x`'s design as for [`Self::first_violation`].
     fn rows(
         &self,
         x: &[f64],
-        design: &Design,
+        design: impl FnOnce() -> Option<Design>,
         keys: &[&'static str],
+        fields: &[Field],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
         let key = crate::optim::evaluator::cache_key(x);
@@ -447,9 +518,11 @@ impl ClearanceConstraint {
         {
             return hit.3.clone();
         }
-        let t0 = std::time::Instant::now();
-        let r = self.rows_inner(crit, x, design, keys, gradients);
-        self.spend(1, t0);
+        let Some(design) = design() else {
+            return vec![];
+        };
+        self.count(1);
+        let r = self.rows_inner(crit, x, &design, keys, fields, gradients);
         let mut memo = self.row_memo.lock().expect("row memo");
         if memo.len() >= ROW_MEMO {
             memo.pop_front();
@@ -463,6 +536,7 @@ impl ClearanceConstraint {
         x: &[f64],
         design: &Design,
         keys: &[&'static str],
+        fields: &[Field],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
         if crit.is_empty() {
@@ -550,22 +624,26 @@ impl ClearanceConstraint {
             m.as_ref().expect("just set").1.clone()
         };
         // one scratch design and one scratch set of solids serve every variable: a variable's
-        // step is undone before the next, and each step rebuilds the same members
+        // step is undone before the next, and each step rebuilds only the rows' members it
+        // moves (the others keep their boxes), put back after
         let mut dp = design.clone();
         let mut sp = solids.clone();
-        for (i, k) in keys.iter().enumerate() {
-            if !members.iter().any(|&m| movers[i][m]) {
+        let mut stepped: Vec<usize> = Vec::with_capacity(members.len());
+        for i in 0..keys.len() {
+            stepped.clear();
+            stepped.extend(members.iter().copied().filter(|&m| movers[i][m]));
+            if stepped.is_empty() {
                 continue; // moves none of the rows' members: no slope
             }
             let h = 1e-7;
-            let v0 = dp.get(k).expect("known key");
-            dp.set(k, x[i] + h).expect("known key");
-            sp.set_members_of(&dp, &members);
-            dp.set(k, v0).expect("known key");
+            let v0 = dp.field(fields[i]);
+            dp.set_field(fields[i], x[i] + h);
+            sp.set_members_of(&dp, &stepped);
+            dp.set_field(fields[i], v0);
             // a variable moves only some members (and the links with their joints): rows of
             // pairs it leaves alone have no slope in it
             let mut moved = [false; 23];
-            for &m in &members {
+            for &m in &stepped {
                 moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m);
             }
             for (&n, (c, g)) in originals.iter().zip(&contacts) {
@@ -575,6 +653,7 @@ impl ClearanceConstraint {
                     grads[n][i] = (c.gap(&a, &b) - g) / h;
                 }
             }
+            sp.copy_members_from(&solids, &stepped);
         }
         // the images' slopes are their originals'
         for n in 0..live.len() {
@@ -652,6 +731,12 @@ impl KedProblem {
                         .sum::<f64>(),
             })
             .collect();
+        let fields = (
+            keys.clone(),
+            keys.iter()
+                .map(|k| Field::of(k).expect("a study's free variables are design keys"))
+                .collect(),
+        );
         KedProblem {
             base: study.design().clone(),
             lower: vars.iter().map(|v| v.1.lower).collect(),
@@ -674,6 +759,7 @@ impl KedProblem {
                 stiffness_min_n_per_um: o.stiffness_min_n_per_um,
                 load: study.tool_load(),
             },
+            fields,
         }
     }
 
@@ -707,10 +793,36 @@ impl KedProblem {
     /// The full design of a variable vector.
     pub fn design(&self, x: &[f64]) -> Design {
         let mut d = self.base.clone();
-        for (k, v) in self.keys.iter().zip(x) {
-            d.set(k, *v).expect("known key");
+        for (f, v) in self.key_fields().iter().zip(x) {
+            d.set_field(*f, *v);
         }
         d
+    }
+
+    /// The fields `keys` name, in their order.
+    pub fn key_fields(&self) -> std::borrow::Cow<'_, [Field]> {
+        let (keys, fields) = &self.fields;
+        let same = keys.len() == self.keys.len()
+            && keys
+                .iter()
+                .zip(&self.keys)
+                .all(|(k, key)| std::ptr::eq(*k, *key));
+        if same {
+            std::borrow::Cow::Borrowed(fields)
+        } else {
+            std::borrow::Cow::Owned(
+                self.keys
+                    .iter()
+                    .map(|k| Field::of(k).expect("known key"))
+                    .collect(),
+            )
+        }
+    }
+
+    /// The design at `x` where its geometry is possible (`Design::check_geometry`).
+    fn possible_design(&self, x: &[f64]) -> Option<Design> {
+        let d = self.design(x);
+        d.check_geometry().is_ok().then_some(d)
     }
 
     /// All linear constraints hold at `x` (to the evaluator's tolerance): the study's
@@ -829,42 +941,41 @@ impl Problem for KedProblem {
         self.design(x).check_geometry().map_err(|e| e.to_string())
     }
     fn explicit_rows(&self, x: &[f64]) -> Vec<ExplicitRow> {
-        let d = self.design(x);
-        if d.check_geometry().is_err() {
-            return vec![];
-        }
-        self.clearance.rows(x, &d, &self.keys, true)
+        let _t = self.clearance.spending(1);
+        self.clearance.rows(
+            x,
+            || self.possible_design(x),
+            &self.keys,
+            &self.key_fields(),
+            true,
+        )
     }
     fn explicit_values(&self, x: &[f64]) -> Vec<f64> {
-        let d = self.design(x);
-        if d.check_geometry().is_err() {
-            return vec![];
-        }
+        let _t = self.clearance.spending(1);
         self.clearance
-            .rows(x, &d, &self.keys, false)
+            .rows(
+                x,
+                || self.possible_design(x),
+                &self.keys,
+                &self.key_fields(),
+                false,
+            )
             .into_iter()
             .map(|r| r.value)
             .collect()
     }
     fn explicit_violation(&self, x: &[f64], tol: f64) -> Option<f64> {
-        let d = self.design(x);
-        if d.check_geometry().is_err() {
-            return None;
-        }
-        self.clearance.first_violation(x, &d, tol)
+        let _t = self.clearance.spending(1);
+        self.clearance
+            .first_violation(x, || self.possible_design(x), tol)
     }
     fn explicit_check(&self, x: &[f64]) -> Result<(), String> {
-        let d = self.design(x);
-        if d.check_geometry().is_err() {
-            return Ok(()); // screened as impossible geometry before this matters
-        }
-        self.clearance.check(x, &d)
+        let _t = self.clearance.spending(0);
+        self.clearance.check_with(x, || self.possible_design(x))
     }
     fn learn(&self, x: &[f64]) {
-        let d = self.design(x);
-        if d.check_geometry().is_ok() {
-            self.clearance.learn(x, &d);
-        }
+        let _t = self.clearance.spending(0);
+        self.clearance.learn(x, || self.possible_design(x));
     }
     fn evaluate(&self, x: &[f64]) -> EvalOutcome {
         let d = self.design(x);
@@ -988,7 +1099,9 @@ mod tests {
             .count();
         assert!(images > 0, "the learnt rows include mirror images");
         let own = p.clearance.without_images();
-        let rows = |c: &ClearanceConstraint, x: &[f64]| c.rows(x, &p.design(x), &p.keys, true);
+        let rows = |c: &ClearanceConstraint, x: &[f64]| {
+            c.rows(x, || Some(p.design(x)), &p.keys, &p.key_fields(), true)
+        };
         let mut compared = 0;
         for x in [x.clone(), p.start()] {
             let (a, b) = (rows(&p.clearance, &x), rows(&own, &x));

@@ -93,6 +93,35 @@ pub struct SweepTraces {
     /// The latest full sweeps, whose bounds are the pairs' values wherever these are below
     /// the refinement limit plus [`TRACK_EXTRA`] (closing far pairs for designs around).
     full: std::collections::VecDeque<PairTraces>,
+    /// The rotations of A and B at the boundary parameters the rim refinement polled: the
+    /// refinement of near designs polls the same parameters (a compass from the same sweep
+    /// point), and the pose's trigonometry is most of a poll's cost. The same parameter gives
+    /// the same rotations, bit for bit.
+    rim: RimTurns,
+}
+
+/// Rotations of A and B by boundary parameter (its bits), at most [`RIM_TURNS`] kept.
+#[derive(Clone, Debug, Default)]
+struct RimTurns(std::collections::HashMap<u64, Turns>);
+
+/// Boundary parameters whose rotations are kept (about 0.6 MB).
+const RIM_TURNS: usize = 4096;
+
+impl RimTurns {
+    fn get(&mut self, t: f64, space: &Space) -> Turns {
+        if self.0.len() >= RIM_TURNS {
+            self.0.clear();
+        }
+        *self
+            .0
+            .entry(t.to_bits())
+            .or_insert_with(|| rim_turns(space, t))
+    }
+}
+
+/// The rotations of A and B at boundary parameter `t` (as a poll there places the members).
+fn rim_turns(space: &Space, t: f64) -> Turns {
+    Solids::rotations(space.pose(space.project(space.boundary(t))))
 }
 
 /// Every representative pair's trace at one design.
@@ -281,7 +310,7 @@ impl ClearanceSearch {
     /// others carry their sweep value (above `threshold` wherever the pose goes).
     pub fn search(&self, design: &Design, threshold: f64) -> Vec<PairMinimum> {
         let reps = self
-            .search_pairs(&Solids::new(design), threshold, &self.reps, 0.0, &[])
+            .search_pairs(&Solids::new(design), threshold, &self.reps, 0.0, &[], None)
             .minima;
         self.pairs
             .iter()
@@ -371,7 +400,14 @@ impl ClearanceSearch {
         }
         let full = chosen.is_none() || 3 * open.len() > nrep;
         let sweep = if full {
-            let s = self.search_pairs(&solids, threshold, &self.reps, TRACK_EXTRA, &[]);
+            let s = self.search_pairs(
+                &solids,
+                threshold,
+                &self.reps,
+                TRACK_EXTRA,
+                &[],
+                Some(&mut traces.rim),
+            );
             let all: Vec<PairTrace> = (0..nrep)
                 .map(|q| PairTrace::new(&solids, &s.at[q * npts..(q + 1) * npts]))
                 .collect();
@@ -397,7 +433,14 @@ impl ClearanceSearch {
                 })
                 .collect();
             let pairs: Vec<_> = open.iter().map(|&(q, _)| self.reps[q]).collect();
-            let sw = self.search_pairs(&solids, threshold, &pairs, 0.0, &prior);
+            let sw = self.search_pairs(
+                &solids,
+                threshold,
+                &pairs,
+                0.0,
+                &prior,
+                Some(&mut traces.rim),
+            );
             for (k, &(q, _)) in open.iter().enumerate() {
                 traces.pairs[q] = Some(PairTrace::new(&solids, &sw.at[k * npts..(k + 1) * npts]));
             }
@@ -455,6 +498,7 @@ impl ClearanceSearch {
         pairs: &[(usize, usize)],
         track_extra: f64,
         prior: &[Option<Prior>],
+        mut rim: Option<&mut RimTurns>,
     ) -> Sweep {
         let np = pairs.len();
         let mut best = vec![(f64::INFINITY, 0usize); np];
@@ -500,81 +544,51 @@ impl ClearanceSearch {
         // a link its joint's) and moves by at most its reach times that angle's change. Such
         // poses are skipped, and a member's box is placed only when a pair needs it.
         let reach_of: Vec<(usize, f64)> = (0..23).map(|m| solids.member_reach(m)).collect();
-        let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
-        // A pair with a prior is first taken where its bounds are least (where the design
-        // swept before had its minimum): the value there is near the pair's least, so the cut
-        // falls at once and the bounds skip more of the other points. The minimum and its
-        // point are the plain sweep's: a tie at a lower point still wins (below).
-        let mut first: Vec<Option<usize>> = vec![None; np];
-        for (q, &(i, j)) in pairs.iter().enumerate() {
-            let Some(Some(pr)) = prior.get(q) else {
-                continue;
-            };
-            if track_extra > 0.0 {
-                continue; // (and a pair with a prior is never far: see `far`)
-            }
-            let k = (0..npts)
-                .min_by(|&a, &b| pr.at(a).total_cmp(&pr.at(b)))
-                .expect("sweep points");
-            let (ra, rb) = &self.turns[k];
-            let (bi, bj) = (
-                solids.member_turned(i, ra, rb),
-                solids.member_turned(j, ra, rb),
-            );
-            let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, limit)
-                .inspect(|&c| best[q] = (c, k));
-            seen[q] = Some((v, self.points[k].1));
-            at[q * npts + k] = v;
-            first[q] = Some(k);
-        }
-        for (k, (_, pose, _)) in self.points.iter().enumerate() {
-            let (ra, rb) = &self.turns[k];
-            let mut boxes: [Option<Obb>; 23] = [None; 23];
-            let angle = [pose.theta1, pose.theta2];
-            for (q, &(i, j)) in pairs.iter().enumerate() {
-                if far[q] {
-                    continue;
-                }
-                if first[q] == Some(k) {
-                    continue;
-                }
-                // a full sweep keeps every value below the tracking limit; before the best
-                // point so far, a value equal to the best is taken too (the lowest point wins)
-                let cut = if track_extra > 0.0 {
-                    track
-                } else if k < best[q].1 {
-                    best[q].0.next_up().min(limit)
-                } else {
-                    best[q].0.min(limit)
-                };
-                // another design's bound here, less what the pair can differ from it
-                if let Some(Some(pr)) = prior.get(q) {
-                    let lb = pr.at(k) - SHIFT_EPS;
-                    if lb >= cut {
-                        at[q * npts + k] = lb;
+        if !prior.is_empty() {
+            // (priors come with the partial sweeps only, which track nothing beyond the limit)
+            debug_assert!(track_extra == 0.0, "a sweep with priors tracks no extra");
+            self.sweep_with_priors(solids, pairs, prior, limit, &reach_of, &mut best, &mut at);
+        } else {
+            let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
+            for (k, (_, pose, _)) in self.points.iter().enumerate() {
+                let (ra, rb) = &self.turns[k];
+                let mut boxes: [Option<Obb>; 23] = [None; 23];
+                let angle = [pose.theta1, pose.theta2];
+                for (q, &(i, j)) in pairs.iter().enumerate() {
+                    if far[q] {
                         continue;
                     }
-                }
-                if let Some((lb, p0)) = seen[q] {
-                    let was = [p0.theta1, p0.theta2];
-                    let (ai, ri) = reach_of[i];
-                    let (aj, rj) = reach_of[j];
-                    let moved = ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
-                    if lb - moved >= cut {
-                        at[q * npts + k] = lb - moved;
-                        continue;
-                    }
-                }
-                let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, ra, rb));
-                let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
-                let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
-                    .inspect(|&c| {
-                        if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
-                            best[q] = (c, k)
+                    // a full sweep keeps every value below the tracking limit; before the best
+                    // point so far, a value equal to the best is taken too (the lowest point wins)
+                    let cut = if track_extra > 0.0 {
+                        track
+                    } else if k < best[q].1 {
+                        best[q].0.next_up().min(limit)
+                    } else {
+                        best[q].0.min(limit)
+                    };
+                    if let Some((lb, p0)) = seen[q] {
+                        let was = [p0.theta1, p0.theta2];
+                        let (ai, ri) = reach_of[i];
+                        let (aj, rj) = reach_of[j];
+                        let moved =
+                            ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
+                        if lb - moved >= cut {
+                            at[q * npts + k] = lb - moved;
+                            continue;
                         }
-                    });
-                seen[q] = Some((v, *pose));
-                at[q * npts + k] = v;
+                    }
+                    let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, ra, rb));
+                    let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
+                    let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
+                        .inspect(|&c| {
+                            if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
+                                best[q] = (c, k)
+                            }
+                        });
+                    seen[q] = Some((v, *pose));
+                    at[q * npts + k] = v;
+                }
             }
         }
         let mut out = Vec::with_capacity(np);
@@ -613,7 +627,19 @@ impl ClearanceSearch {
             // a minimum on the boundary is searched along it; one inside, by the compass,
             // whose polls beyond the boundary are projected onto it
             let (cb, ub) = match self.points[k].2 {
-                Some(t) => self.along_boundary(&f, t, c, threshold, rate),
+                Some(t) => {
+                    let mut g = |t: f64, cut: f64| {
+                        let turns = match rim.as_deref_mut() {
+                            Some(rim) => rim.get(t, &self.space),
+                            None => rim_turns(&self.space, t),
+                        };
+                        solids
+                            .pair_clearance_turned(p, &turns, cut)
+                            .unwrap_or(f64::INFINITY)
+                    };
+                    let (cb, tb) = self.along_boundary(&mut g, t, c, threshold, rate);
+                    (cb, self.space.boundary(tb))
+                }
                 None => self.interior(&f, self.points[k].0, c, threshold, rate),
             };
             out.push(PairMinimum {
@@ -624,6 +650,96 @@ impl ClearanceSearch {
             });
         }
         Sweep { minima: out, at }
+    }
+
+    /// The sweep of pairs that all have priors ([`Self::search_pairs`] with `prior` given),
+    /// pair by pair. A point whose prior bound is at least the refinement limit is skipped
+    /// whatever the pair has found so far (the cut never exceeds the limit), so only the
+    /// others are visited, in increasing order as in the point-major sweep; a pair's state
+    /// depends on its own points alone, so the values and minima are those of that sweep,
+    /// bit for bit, at a fraction of its loop. Each pair is first taken where its bounds are
+    /// least (where the design swept before had its minimum): the value there is near the
+    /// pair's least, so the cut falls at once and the bounds skip more of the other points.
+    /// The minimum and its point are the plain sweep's: a tie at a lower point still wins.
+    #[allow(clippy::too_many_arguments)]
+    fn sweep_with_priors(
+        &self,
+        solids: &Solids,
+        pairs: &[(usize, usize)],
+        prior: &[Option<Prior>],
+        limit: f64,
+        reach_of: &[(usize, f64)],
+        best: &mut [(f64, usize)],
+        at: &mut [f64],
+    ) {
+        let npts = self.points.len();
+        let mut open: Vec<usize> = Vec::with_capacity(npts);
+        for (q, &(i, j)) in pairs.iter().enumerate() {
+            let pr = prior[q]
+                .as_ref()
+                .expect("a sweep with priors has one for every pair");
+            let row = &mut at[q * npts..(q + 1) * npts];
+            open.clear();
+            // (the first least bound, as `min_by` finds it)
+            let mut first = (0, f64::NAN);
+            for (k, v) in row.iter_mut().enumerate() {
+                let b = pr.at(k);
+                if k == 0 || b.total_cmp(&first.1).is_lt() {
+                    first = (k, b);
+                }
+                *v = b - SHIFT_EPS;
+                if *v < limit {
+                    open.push(k);
+                }
+            }
+            let k0 = first.0;
+            let (ra, rb) = &self.turns[k0];
+            let (bi, bj) = (
+                solids.member_turned(i, ra, rb),
+                solids.member_turned(j, ra, rb),
+            );
+            let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, limit)
+                .inspect(|&c| best[q] = (c, k0));
+            let mut seen = (v, self.points[k0].1);
+            row[k0] = v;
+            for &k in &open {
+                if k == k0 {
+                    continue;
+                }
+                let pose = self.points[k].1;
+                let cut = if k < best[q].1 {
+                    best[q].0.next_up().min(limit)
+                } else {
+                    best[q].0.min(limit)
+                };
+                // another design's bound here (set above), less what the pair can differ
+                if row[k] >= cut {
+                    continue;
+                }
+                let (lb, p0) = seen;
+                let (angle, was) = ([pose.theta1, pose.theta2], [p0.theta1, p0.theta2]);
+                let (ai, ri) = reach_of[i];
+                let (aj, rj) = reach_of[j];
+                let moved = ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
+                if lb - moved >= cut {
+                    row[k] = lb - moved;
+                    continue;
+                }
+                let (ra, rb) = &self.turns[k];
+                let (bi, bj) = (
+                    solids.member_turned(i, ra, rb),
+                    solids.member_turned(j, ra, rb),
+                );
+                let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
+                    .inspect(|&c| {
+                        if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
+                            best[q] = (c, k)
+                        }
+                    });
+                seen = (v, pose);
+                row[k] = v;
+            }
+        }
     }
 
     /// The least clearance over the rule pairs at one pose, and the pair (for maps).
@@ -675,15 +791,17 @@ impl ClearanceSearch {
         (c, u)
     }
 
-    /// Compass search along the boundary from parameter `t`, stopping as [`Self::interior`].
+    /// Compass search along the boundary from parameter `t`, stopping as [`Self::interior`];
+    /// `f(t, cut)` is the pair's value at boundary parameter `t`. Returns the least value and
+    /// its parameter.
     fn along_boundary(
         &self,
-        f: &dyn Fn([f64; 2], f64) -> f64,
+        f: &mut dyn FnMut(f64, f64) -> f64,
         mut t: f64,
         mut c: f64,
         stop: f64,
         rate: f64,
-    ) -> (f64, [f64; 2]) {
+    ) -> (f64, f64) {
         let mut dt = RIM_STEP_DEG / 360.0;
         // the boundary's length per unit of its parameter, bounding a move of dt
         let per_t = {
@@ -696,8 +814,8 @@ impl ClearanceSearch {
             }
             for _ in 0..MOVES {
                 // (infinity stands for "not below c")
-                let a = f(self.space.boundary(t + dt), c);
-                let b = f(self.space.boundary(t - dt), c);
+                let a = f(t + dt, c);
+                let b = f(t - dt, c);
                 if a < c && a <= b {
                     (c, t) = (a, t + dt);
                 } else if b < c {
@@ -708,7 +826,7 @@ impl ClearanceSearch {
             }
             dt /= 2.0;
         }
-        (c, self.space.boundary(t))
+        (c, t)
     }
 }
 

@@ -157,74 +157,99 @@ pub enum DesignError {
     Geometry(String),
 }
 
-impl Design {
-    fn rect(&self, g: &str) -> Option<&Rect> {
-        Some(match g {
-            "a_arm" => &self.a_arm,
-            "a_base" => &self.a_base,
-            "a_post" => &self.a_post,
-            "a_cross" => &self.a_cross,
-            "b_short" => &self.b_short,
-            "b_long" => &self.b_long,
-            "link" => &self.link,
-            _ => return None,
+/// A design variable resolved from its study key once ([`Field::of`]): set and read without
+/// parsing the key again (a solver builds a design from its variables thousands of times).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    R1,
+    R2,
+    LAb,
+    /// A section's width (`false`) or height (`true`), sections in the order of [`GROUPS`].
+    Section(u8, bool),
+}
+
+impl Field {
+    /// The variable a study key names.
+    pub fn of(key: &str) -> Result<Field, DesignError> {
+        let unknown = || DesignError::UnknownKey { key: key.into() };
+        Ok(match key {
+            "r1" => Field::R1,
+            "r2" => Field::R2,
+            "l_ab" => Field::LAb,
+            _ => {
+                let (g, f) = key.split_once('.').ok_or_else(unknown)?;
+                let i = GROUPS.iter().position(|s| *s == g).ok_or_else(unknown)?;
+                let h = match f {
+                    "w" => false,
+                    "h" => true,
+                    _ => return Err(unknown()),
+                };
+                Field::Section(i as u8, h)
+            }
         })
     }
+}
 
-    fn rect_mut(&mut self, g: &str) -> Option<&mut Rect> {
-        Some(match g {
-            "a_arm" => &mut self.a_arm,
-            "a_base" => &mut self.a_base,
-            "a_post" => &mut self.a_post,
-            "a_cross" => &mut self.a_cross,
-            "b_short" => &mut self.b_short,
-            "b_long" => &mut self.b_long,
-            "link" => &mut self.link,
-            _ => return None,
-        })
+impl Design {
+    fn rect(&self, g: &str) -> Option<Rect> {
+        let i = GROUPS.iter().position(|s| *s == g)?;
+        Some(self.section(i as u8))
+    }
+
+    fn section(&self, i: u8) -> Rect {
+        match i {
+            0 => self.a_arm,
+            1 => self.a_base,
+            2 => self.a_post,
+            3 => self.a_cross,
+            4 => self.b_short,
+            5 => self.b_long,
+            _ => self.link,
+        }
+    }
+
+    fn section_mut(&mut self, i: u8) -> &mut Rect {
+        match i {
+            0 => &mut self.a_arm,
+            1 => &mut self.a_base,
+            2 => &mut self.a_post,
+            3 => &mut self.a_cross,
+            4 => &mut self.b_short,
+            5 => &mut self.b_long,
+            _ => &mut self.link,
+        }
+    }
+
+    /// Value of a resolved design variable.
+    pub fn field(&self, f: Field) -> f64 {
+        match f {
+            Field::R1 => self.r1,
+            Field::R2 => self.r2,
+            Field::LAb => self.l_ab,
+            Field::Section(i, true) => self.section(i).h,
+            Field::Section(i, false) => self.section(i).w,
+        }
+    }
+
+    /// Set a resolved design variable.
+    pub fn set_field(&mut self, f: Field, v: f64) {
+        match f {
+            Field::R1 => self.r1 = v,
+            Field::R2 => self.r2 = v,
+            Field::LAb => self.l_ab = v,
+            Field::Section(i, true) => self.section_mut(i).h = v,
+            Field::Section(i, false) => self.section_mut(i).w = v,
+        }
     }
 
     /// Value of a design variable by its study key (`r1`, `a_arm.w`, ...).
     pub fn get(&self, key: &str) -> Result<f64, DesignError> {
-        match key {
-            "r1" => return Ok(self.r1),
-            "r2" => return Ok(self.r2),
-            "l_ab" => return Ok(self.l_ab),
-            _ => {}
-        }
-        let (g, f) = key
-            .split_once('.')
-            .ok_or_else(|| DesignError::UnknownKey { key: key.into() })?;
-        let r = self
-            .rect(g)
-            .ok_or_else(|| DesignError::UnknownKey { key: key.into() })?;
-        match f {
-            "w" => Ok(r.w),
-            "h" => Ok(r.h),
-            _ => Err(DesignError::UnknownKey { key: key.into() }),
-        }
+        Ok(self.field(Field::of(key)?))
     }
 
     /// Set a design variable by its study key.
     pub fn set(&mut self, key: &str, v: f64) -> Result<(), DesignError> {
-        match key {
-            "r1" => self.r1 = v,
-            "r2" => self.r2 = v,
-            "l_ab" => self.l_ab = v,
-            _ => {
-                let (g, f) = key
-                    .split_once('.')
-                    .ok_or_else(|| DesignError::UnknownKey { key: key.into() })?;
-                let r = self
-                    .rect_mut(g)
-                    .ok_or_else(|| DesignError::UnknownKey { key: key.into() })?;
-                match f {
-                    "w" => r.w = v,
-                    "h" => r.h = v,
-                    _ => return Err(DesignError::UnknownKey { key: key.into() }),
-                }
-            }
-        }
+        self.set_field(Field::of(key)?, v);
         Ok(())
     }
 
@@ -488,6 +513,28 @@ impl Design {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Self-consistency: every study key resolves to its own field, distinct from the others,
+    /// and setting through the field is setting through the key; a slip in a key is refused.
+    #[test]
+    fn fields_resolve_every_variable_and_only_those() {
+        let mut seen = Vec::new();
+        for (n, k) in VARIABLES.iter().enumerate() {
+            let f = Field::of(k).unwrap();
+            assert!(!seen.contains(&f), "{k} resolves to another key's field");
+            seen.push(f);
+            let (mut a, mut b) = (Design::default(), Design::default());
+            let v = 0.5 + n as f64;
+            a.set(k, v).unwrap();
+            b.set_field(f, v);
+            assert_eq!(a, b, "{k}");
+            assert_eq!(b.get(k).unwrap(), v);
+            assert_eq!(b.field(f), v);
+        }
+        for bad in ["r3", "a_arm", "a_arm.d", "arm.w", "a_arm.w.h", ""] {
+            assert!(Field::of(bad).is_err(), "{bad:?} accepted");
+        }
+    }
 
     /// docs/model.md Sect. 5: beams 13.648 kg (A 7.887, B 3.179, links 2.582), total 22.318 kg.
     #[test]

@@ -6,7 +6,7 @@ pub mod solids;
 
 use nalgebra::Vector3;
 
-pub use design::{Design, DesignError, Drives, Payload, Plate, GROUPS, VARIABLES};
+pub use design::{Design, DesignError, Drives, Field, Payload, Plate, GROUPS, VARIABLES};
 
 use crate::fe::{BeamTheory, Frame, Joint, RigidBody};
 use crate::kinematics::{rx, ry, Configuration, Pose};

@@ -270,6 +270,16 @@ impl Solids {
         }
     }
 
+    /// Members `ms` (and the links' joint points) as they are in `other`.
+    pub fn copy_members_from(&mut self, other: &Solids, ms: &[usize]) {
+        for &m in ms {
+            if let Component::Link(i) = component(m) {
+                self.b_home[(i - 1) as usize] = other.b_home[(i - 1) as usize];
+            }
+            self.home[m] = other.home[m];
+        }
+    }
+
     /// The rigid motion of member `m` at a pose, from the two rotations.
     fn motion(
         &self,
