@@ -165,7 +165,7 @@ pub struct ClearanceConstraint {
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
 type ViolationMemo = (usize, HashMap<(Vec<u64>, u64), Option<f64>>);
-type Movers = (Vec<&'static str>, Vec<[bool; 23]>);
+type Movers = (Vec<&'static str>, Arc<Vec<[bool; 23]>>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
 #[derive(Clone, Debug)]
@@ -618,10 +618,17 @@ impl ClearanceConstraint {
         let members = members_of(live.iter().map(|&(k, _)| &crit[k]));
         let movers = {
             let mut m = self.movers.lock().expect("movers");
-            if m.as_ref().is_none_or(|(k, _)| k.as_slice() != keys) {
-                *m = Some((keys.to_vec(), keys.iter().map(|k| moved_by(k)).collect()));
+            // (the same keys are the same static strings: compared by address, not content)
+            let same = |k: &[&'static str]| {
+                k.len() == keys.len() && k.iter().zip(keys).all(|(a, b)| std::ptr::eq(*a, *b))
+            };
+            if m.as_ref().is_none_or(|(k, _)| !same(k)) {
+                *m = Some((
+                    keys.to_vec(),
+                    Arc::new(keys.iter().map(|k| moved_by(k)).collect()),
+                ));
             }
-            m.as_ref().expect("just set").1.clone()
+            Arc::clone(&m.as_ref().expect("just set").1)
         };
         // one scratch design and one scratch set of solids serve every variable: a variable's
         // step is undone before the next, and each step rebuilds only the rows' members it

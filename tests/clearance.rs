@@ -158,7 +158,7 @@ fn least_clearance_is_continuous_in_the_pose() {
 }
 
 /// The committed optima keep `min_clearance_m` for every rule pair at every pose: the
-/// optimise study's optimum and every Pareto front point (reports/), and the CI baselines'
+/// optimise studies' optima and every Pareto front point (reports/), and the CI baselines'
 /// optima, each against a 48-ring polar grid (brute force, independent of the search).
 #[test]
 fn committed_optima_keep_their_clearance_on_a_dense_grid() {
@@ -174,6 +174,7 @@ fn committed_optima_keep_their_clearance_on_a_dense_grid() {
     let mut checked = 0;
     for file in [
         "reports/optimise/results.json",
+        "reports/optimise-stiff/results.json",
         "reports/pareto/results.json",
         "tests/baselines/ci.json",
         "tests/baselines/ci-full.json",

@@ -222,6 +222,16 @@ fn pareto_front_under_a_stiffness_floor() {
         );
     let (study, r, md) = run("pareto-floor", &text);
     assert!(md.contains("(grid; floor 3.7829)"), "{md}");
+    // the chosen point's floors table: its least over the grid keeps the floor
+    assert!(md.contains("**Floors at the chosen optimum**"), "{md}");
+    assert!(
+        md.contains("| least lateral stiffness at the tool | >= 3.7829 N/um |"),
+        "{md}"
+    );
+    let chosen = r["chosen"]["stiffness"]["lateral_min"]["grid_n_per_um"]
+        .as_f64()
+        .unwrap();
+    assert!(chosen >= floor * (1.0 - 1e-8), "chosen: {chosen} N/um");
     let front = r["front"].as_array().unwrap();
     assert!(front.len() >= 3, "{}", r["front"]);
     for p in front {
@@ -262,4 +272,34 @@ fn frequency_floor_under_the_mean_objective() {
         least <= floor * 1.0005,
         "the floor should bind: least f1 {least} Hz"
     );
+}
+
+/// The committed report of `studies/optimise-stiff.toml` (reports/optimise-stiff): its
+/// optimum keeps the study's stiffness floor at every grid pose by the dense static path
+/// (independent of the run's fast path), and its report sets the optimum beside the one
+/// without the floor.
+#[test]
+fn committed_optimise_stiff_optimum_keeps_its_floor() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let study = kedopt::study::Study::load(root.join("studies/optimise-stiff.toml")).unwrap();
+    let floor = study
+        .file
+        .optimise
+        .as_ref()
+        .and_then(|o| o.stiffness_min_n_per_um)
+        .expect("the study sets a stiffness floor");
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("reports/optimise-stiff/results.json")).unwrap(),
+    )
+    .unwrap();
+    let d = design_of(&study, &r["optimum"]["design"]);
+    let least = dense_least_stiffness(&study, &d);
+    assert!(least >= floor, "{least} N/um < floor {floor} N/um");
+    assert_eq!(r["floors"]["stiffness_min_n_per_um"].as_f64(), Some(floor));
+    assert!(
+        r["floors"]["without"].is_object(),
+        "no comparison without the floor"
+    );
+    let md = std::fs::read_to_string(root.join("reports/optimise-stiff/report.md")).unwrap();
+    assert!(md.contains("**With and without the floors**"));
 }

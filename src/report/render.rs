@@ -1185,6 +1185,7 @@ pub fn pareto(r: &ParetoResults) -> Result<Vec<Output>, RenderError> {
             "\nEvery cap kept {} at every pose (floors, docs/optimiser.md, \"Black-box constraints\"); a cap whose start broke them began with phase 1.\n",
             floors.join(" and ")
         ));
+        md.push_str(&pareto_floors_md(r));
     }
     if !r.constraints.is_empty() {
         md.push_str(&format!(
@@ -1532,6 +1533,50 @@ pub fn sensitivity_md(title: &str, s: &crate::results::Sensitivity) -> String {
             r.f_hz,
             100.0 * (r.f_hz / s.f_hz - 1.0),
             home(&r.home_hz)
+        ));
+    }
+    md
+}
+
+/// The floors at the chosen optimum of a Pareto report (the optimise report's table,
+/// [`floors_md`]): each floor, the chosen point's least over the grid and over the
+/// continuous workspace, and the study design's.
+pub fn pareto_floors_md(r: &crate::results::ParetoResults) -> String {
+    let mut md = String::from(
+        "\n**Floors at the chosen optimum** (the front point analysed below; grid: the study's poses):\n\n| floor | bound | chosen optimum, least over the grid | chosen optimum, least over the continuous workspace | study design, least over the workspace |\n|---|---|---|---|---|\n",
+    );
+    let f1 = |d: &crate::results::DesignReport, grid: bool| {
+        d.certified.as_ref().map_or("-".to_string(), |c| {
+            format!("{:.3} Hz", if grid { c.grid_hz } else { c.certified_hz })
+        })
+    };
+    let lateral = |d: &crate::results::DesignReport, grid: bool| {
+        d.stiffness.as_ref().map_or("-".to_string(), |s| {
+            let l = &s.lateral_min;
+            format!(
+                "{:.4} N/um",
+                if grid {
+                    l.grid_n_per_um
+                } else {
+                    l.certified_n_per_um
+                }
+            )
+        })
+    };
+    if let Some(b) = r.f1_min_hz {
+        md.push_str(&format!(
+            "| f1 | >= {b:.3} Hz | {} | {} | {} |\n",
+            f1(&r.chosen, true),
+            f1(&r.chosen, false),
+            f1(&r.baseline, false)
+        ));
+    }
+    if let Some(b) = r.stiffness_min_n_per_um {
+        md.push_str(&format!(
+            "| least lateral stiffness at the tool | >= {b:.4} N/um | {} | {} | {} |\n",
+            lateral(&r.chosen, true),
+            lateral(&r.chosen, false),
+            lateral(&r.baseline, false)
         ));
     }
     md
