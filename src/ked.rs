@@ -7,6 +7,35 @@ use crate::kinematics::Pose;
 use crate::mechanism::{Design, Field, ModelSpec};
 use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
 use std::collections::HashMap;
+
+/// The memos' hash of a design's variable bits (`optim::evaluator::cache_key`): a
+/// multiply-rotate mix of each 64-bit word (as rustc's FxHash), which is all keys of 17
+/// exact bit patterns need; SipHash's resistance to chosen keys buys nothing here and cost a
+/// third of a memo's answer.
+#[derive(Clone, Copy, Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for c in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..c.len()].copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+    }
+    fn write_u64(&mut self, w: u64) {
+        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, w: usize) {
+        self.write_u64(w as u64);
+    }
+}
+
+/// A memo keyed by a design's variable bits.
+type KeyMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<KeyHasher>>;
 use std::sync::{Arc, Mutex};
 
 use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
@@ -143,11 +172,11 @@ pub struct ClearanceConstraint {
     /// one of their members.
     movers: Mutex<Option<Movers>>,
     /// (shared with its fresh copies: a design's search does not depend on what was learnt)
-    memo: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
+    memo: Arc<Mutex<KeyMap<Vec<u64>, Vec<PairMinimum>>>>,
     /// The exact test's refined pairs per design ([`ClearanceSearch::refined`]), and the
     /// traces of the last sweeps that make it cheap (shared with the fresh copies: neither
     /// depends on what was learnt, and the refined pairs do not depend on the traces).
-    verdicts: Arc<Mutex<HashMap<Vec<u64>, Vec<PairMinimum>>>>,
+    verdicts: Arc<Mutex<KeyMap<Vec<u64>, Arc<Vec<PairMinimum>>>>>,
     traces: Arc<Mutex<SweepTraces>>,
     /// The last rows asked for: (x, with gradients, rows learnt then, rows). The solver asks
     /// for the same point's rows several times a step (each SQP iteration from the centre,
@@ -164,7 +193,7 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
-type ViolationMemo = (usize, HashMap<(Vec<u64>, u64), Option<f64>>);
+type ViolationMemo = (usize, KeyMap<(Vec<u64>, u64), Option<f64>>);
 type Movers = (Vec<&'static str>, Arc<Vec<[bool; 23]>>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
@@ -247,7 +276,7 @@ impl ClearanceConstraint {
             critical: Mutex::new(Arc::new(Vec::new())),
             scratch: Solids::new(&Design::default()),
             movers: Mutex::new(None),
-            memo: Arc::new(Mutex::new(HashMap::new())),
+            memo: Default::default(),
             verdicts: Default::default(),
             traces: Default::default(),
             row_memo: Mutex::new(Default::default()),
@@ -351,10 +380,10 @@ impl ClearanceConstraint {
         &self,
         x: &[f64],
         design: impl FnOnce() -> Option<Design>,
-    ) -> Option<Vec<PairMinimum>> {
+    ) -> Option<Arc<Vec<PairMinimum>>> {
         let key = crate::optim::evaluator::cache_key(x);
         if let Some(v) = self.verdicts.lock().expect("verdicts").get(&key) {
-            return Some(v.clone());
+            return Some(Arc::clone(v));
         }
         let design = design()?;
         self.count(0);
@@ -366,10 +395,11 @@ impl ClearanceConstraint {
             self.search
                 .refined(&design, self.floor + CLEARANCE_SAFETY, &mut traces)
         };
+        let v = Arc::new(v);
         self.verdicts
             .lock()
             .expect("verdicts")
-            .insert(key, v.clone());
+            .insert(key, Arc::clone(&v));
         Some(v)
     }
 
@@ -467,7 +497,7 @@ impl ClearanceConstraint {
             let mut memo = self.violations.lock().expect("violation memo");
             if memo.0 != crit.len() {
                 // rows learnt since: the answers were for fewer rows
-                *memo = (crit.len(), HashMap::new());
+                *memo = (crit.len(), KeyMap::default());
             }
             if let Some(&v) = memo.1.get(&key) {
                 return v;
