@@ -634,13 +634,21 @@ impl ClearanceConstraint {
         let originals: Vec<usize> = (0..live.len())
             .filter(|&n| crit[live[n].0].image_of.is_none())
             .collect();
-        let contacts: Vec<(crate::geometry::Contact, f64)> = originals
+        // (with the row's two boxes at the design: a member a variable leaves alone keeps its
+        // box, bit for bit)
+        type Base = (
+            crate::geometry::Contact,
+            f64,
+            crate::geometry::Obb,
+            crate::geometry::Obb,
+        );
+        let contacts: Vec<Base> = originals
             .iter()
             .map(|&n| {
                 let (a, b) = turned(&solids, &crit[live[n].0]);
                 let c = found[live[n].0].expect("a live original's contact was found");
                 let g = c.gap(&a, &b);
-                (c, g)
+                (c, g, a, b)
             })
             .collect();
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
@@ -683,10 +691,21 @@ impl ClearanceConstraint {
             for &m in &stepped {
                 moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m);
             }
-            for (&n, (c, g)) in originals.iter().zip(&contacts) {
+            for (&n, (c, g, a0, b0)) in originals.iter().zip(&contacts) {
                 let r = &crit[live[n].0];
-                if moved[r.pair.0] || moved[r.pair.1] {
-                    let (a, b) = turned(&sp, r);
+                let (ma, mb) = (moved[r.pair.0], moved[r.pair.1]);
+                if ma || mb {
+                    let (ra, rb) = &r.turns;
+                    let a = if ma {
+                        sp.member_turned(r.pair.0, ra, rb)
+                    } else {
+                        *a0
+                    };
+                    let b = if mb {
+                        sp.member_turned(r.pair.1, ra, rb)
+                    } else {
+                        *b0
+                    };
                     grads[n][i] = (c.gap(&a, &b) - g) / h;
                 }
             }
