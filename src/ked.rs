@@ -17,7 +17,8 @@ struct KeyHasher(u64);
 
 impl std::hash::Hasher for KeyHasher {
     fn finish(&self) -> u64 {
-        self.0
+        // (the product's high bits folded into the low ones, which pick the bucket)
+        self.0 ^ (self.0 >> 32)
     }
     fn write(&mut self, bytes: &[u8]) {
         for c in bytes.chunks(8) {
@@ -230,6 +231,8 @@ pub struct Spending<'a> {
     spent: &'a [std::sync::atomic::AtomicU64; 4],
     k: usize,
     t0: Option<std::time::Instant>,
+    /// (not `Send`: the depth it undoes on drop is its own thread's)
+    _thread: std::marker::PhantomData<*const ()>,
 }
 
 impl Drop for Spending<'_> {
@@ -354,6 +357,7 @@ impl ClearanceConstraint {
             spent: &self.spent,
             k,
             t0: outer.then(std::time::Instant::now),
+            _thread: std::marker::PhantomData,
         }
     }
 
