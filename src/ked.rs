@@ -8,6 +8,11 @@ use crate::mechanism::{Design, Field, ModelSpec};
 use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
 use std::collections::HashMap;
 
+use std::sync::{Arc, Mutex};
+
+use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
+use crate::mechanism::solids::{orbit, pair_name, Solids};
+
 /// The memos' hash of a design's variable bits (`optim::evaluator::cache_key`): a
 /// multiply-rotate mix of each 64-bit word (as rustc's FxHash), which is all keys of 17
 /// exact bit patterns need; SipHash's resistance to chosen keys buys nothing here and cost a
@@ -37,10 +42,6 @@ impl std::hash::Hasher for KeyHasher {
 
 /// A memo keyed by a design's variable bits.
 type KeyMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<KeyHasher>>;
-use std::sync::{Arc, Mutex};
-
-use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
-use crate::mechanism::solids::{orbit, pair_name, Solids};
 use crate::study::{Objective, Study};
 
 /// A linear rule `sum(coefficient * value of key) <= upper` as `(name, terms, upper)`.
@@ -168,7 +169,7 @@ pub struct ClearanceConstraint {
     /// Solids of some design whose members the rows replace by their own design's (only the
     /// rows' members are built at each point).
     scratch: Solids,
-    /// Per variable (in the order of the keys the rows were first asked with), the members it
+    /// Per variable (in the order of the fields the rows were last asked with), the members it
     /// can move ([`moved_by`]): the rows' slopes are taken only in the variables that move
     /// one of their members.
     movers: Mutex<Option<Movers>>,
@@ -195,7 +196,7 @@ pub struct ClearanceConstraint {
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
 type ViolationMemo = (usize, KeyMap<(Vec<u64>, u64), Option<f64>>);
-type Movers = (Vec<&'static str>, Arc<Vec<[bool; 23]>>);
+type Movers = (Vec<Field>, Arc<Vec<[bool; 23]>>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
 #[derive(Clone, Debug)]
@@ -529,13 +530,13 @@ impl ClearanceConstraint {
         v
     }
 
-    /// The rows at the learnt poses, with one-sided-difference gradients in `keys` where
-    /// `gradients`; `design` builds `x`'s design as for [`Self::first_violation`].
+    /// The rows at the learnt poses, with one-sided-difference gradients in the variables
+    /// `fields` where `gradients`; `design` builds `x`'s design as for
+    /// [`Self::first_violation`].
     fn rows(
         &self,
         x: &[f64],
         design: impl FnOnce() -> Option<Design>,
-        keys: &[&'static str],
         fields: &[Field],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
@@ -556,7 +557,7 @@ impl ClearanceConstraint {
             return vec![];
         };
         self.count(1);
-        let r = self.rows_inner(crit, x, &design, keys, fields, gradients);
+        let r = self.rows_inner(crit, x, &design, fields, gradients);
         let mut memo = self.row_memo.lock().expect("row memo");
         if memo.len() >= ROW_MEMO {
             memo.pop_front();
@@ -569,7 +570,6 @@ impl ClearanceConstraint {
         crit: Arc<Vec<CriticalRow>>,
         x: &[f64],
         design: &Design,
-        keys: &[&'static str],
         fields: &[Field],
         gradients: bool,
     ) -> Vec<ExplicitRow> {
@@ -660,14 +660,10 @@ impl ClearanceConstraint {
         let members = members_of(live.iter().map(|&(k, _)| &crit[k]));
         let movers = {
             let mut m = self.movers.lock().expect("movers");
-            // (the same keys are the same static strings: compared by address, not content)
-            let same = |k: &[&'static str]| {
-                k.len() == keys.len() && k.iter().zip(keys).all(|(a, b)| std::ptr::eq(*a, *b))
-            };
-            if m.as_ref().is_none_or(|(k, _)| !same(k)) {
+            if m.as_ref().is_none_or(|(f, _)| f.as_slice() != fields) {
                 *m = Some((
-                    keys.to_vec(),
-                    Arc::new(keys.iter().map(|k| moved_by(k)).collect()),
+                    fields.to_vec(),
+                    Arc::new(fields.iter().map(|&f| moved_by(f)).collect()),
                 ));
             }
             Arc::clone(&m.as_ref().expect("just set").1)
@@ -678,7 +674,7 @@ impl ClearanceConstraint {
         let mut dp = design.clone();
         let mut sp = solids.clone();
         let mut stepped: Vec<usize> = Vec::with_capacity(members.len());
-        for i in 0..keys.len() {
+        for i in 0..fields.len() {
             stepped.clear();
             stepped.extend(members.iter().copied().filter(|&m| movers[i][m]));
             if stepped.is_empty() {
@@ -732,12 +728,12 @@ impl ClearanceConstraint {
     }
 }
 
-/// The members (and, for a link, its joint point) that design variable `key` can move: those
+/// The members (and, for a link, its joint point) that design variable `field` can move: those
 /// whose home box changes when the variable does, at Table 1 and at a design with every
 /// variable 1.25 times larger. The boxes are affine in the variables (docs/model.md Sect. 2,
 /// 7), so a member that moves at all moves at either design; the union guards against a
 /// coincidence at one of them.
-fn moved_by(key: &str) -> [bool; 23] {
+fn moved_by(field: Field) -> [bool; 23] {
     let mut out = [false; 23];
     let mut big = Design::default();
     for k in crate::mechanism::VARIABLES {
@@ -745,10 +741,8 @@ fn moved_by(key: &str) -> [bool; 23] {
         big.set(k, 1.25 * v).expect("a variable");
     }
     for d in [Design::default(), big] {
-        let (Ok(v), mut dp) = (d.get(key), d.clone()) else {
-            return [true; 23]; // not a sizing variable: assume it moves everything
-        };
-        dp.set(key, v * (1.0 + 1e-3) + 1e-6).expect("a variable");
+        let mut dp = d.clone();
+        dp.set_field(field, d.field(field) * (1.0 + 1e-3) + 1e-6);
         let (s, sp) = (Solids::new(&d), Solids::new(&dp));
         for (m, o) in out.iter_mut().enumerate() {
             *o |= sp.home()[m] != s.home()[m] || sp.joint_moved(&s, m);
@@ -1002,24 +996,13 @@ impl Problem for KedProblem {
     }
     fn explicit_rows(&self, x: &[f64]) -> Vec<ExplicitRow> {
         let _t = self.clearance.spending(1);
-        self.clearance.rows(
-            x,
-            || self.possible_design(x),
-            &self.keys,
-            &self.key_fields(),
-            true,
-        )
+        self.clearance
+            .rows(x, || self.possible_design(x), &self.key_fields(), true)
     }
     fn explicit_values(&self, x: &[f64]) -> Vec<f64> {
         let _t = self.clearance.spending(1);
         self.clearance
-            .rows(
-                x,
-                || self.possible_design(x),
-                &self.keys,
-                &self.key_fields(),
-                false,
-            )
+            .rows(x, || self.possible_design(x), &self.key_fields(), false)
             .into_iter()
             .map(|r| r.value)
             .collect()
@@ -1160,7 +1143,7 @@ mod tests {
         assert!(images > 0, "the learnt rows include mirror images");
         let own = p.clearance.without_images();
         let rows = |c: &ClearanceConstraint, x: &[f64]| {
-            c.rows(x, || Some(p.design(x)), &p.keys, &p.key_fields(), true)
+            c.rows(x, || Some(p.design(x)), &p.key_fields(), true)
         };
         let mut compared = 0;
         for x in [x.clone(), p.start()] {
