@@ -553,7 +553,6 @@ impl ClearanceSearch {
             for (k, (_, pose, _)) in self.points.iter().enumerate() {
                 let (ra, rb) = &self.turns[k];
                 let mut boxes: [Option<Obb>; 23] = [None; 23];
-                let angle = [pose.theta1, pose.theta2];
                 for (q, &(i, j)) in pairs.iter().enumerate() {
                     if far[q] {
                         continue;
@@ -562,17 +561,11 @@ impl ClearanceSearch {
                     // point so far, a value equal to the best is taken too (the lowest point wins)
                     let cut = if track_extra > 0.0 {
                         track
-                    } else if k < best[q].1 {
-                        best[q].0.next_up().min(limit)
                     } else {
-                        best[q].0.min(limit)
+                        beating(best[q], k, limit)
                     };
                     if let Some((lb, p0)) = seen[q] {
-                        let was = [p0.theta1, p0.theta2];
-                        let (ai, ri) = reach_of[i];
-                        let (aj, rj) = reach_of[j];
-                        let moved =
-                            ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
+                        let moved = pair_moved(reach_of[i], reach_of[j], *pose, p0);
                         if lb - moved >= cut {
                             at[q * npts + k] = lb - moved;
                             continue;
@@ -581,11 +574,7 @@ impl ClearanceSearch {
                     let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, ra, rb));
                     let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
                     let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
-                        .inspect(|&c| {
-                            if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
-                                best[q] = (c, k)
-                            }
-                        });
+                        .inspect(|&c| keep_least(&mut best[q], c, k));
                     seen[q] = Some((v, *pose));
                     at[q * npts + k] = v;
                 }
@@ -707,20 +696,13 @@ impl ClearanceSearch {
                     continue;
                 }
                 let pose = self.points[k].1;
-                let cut = if k < best[q].1 {
-                    best[q].0.next_up().min(limit)
-                } else {
-                    best[q].0.min(limit)
-                };
+                let cut = beating(best[q], k, limit);
                 // another design's bound here (set above), less what the pair can differ
                 if row[k] >= cut {
                     continue;
                 }
                 let (lb, p0) = seen;
-                let (angle, was) = ([pose.theta1, pose.theta2], [p0.theta1, p0.theta2]);
-                let (ai, ri) = reach_of[i];
-                let (aj, rj) = reach_of[j];
-                let moved = ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs();
+                let moved = pair_moved(reach_of[i], reach_of[j], pose, p0);
                 if lb - moved >= cut {
                     row[k] = lb - moved;
                     continue;
@@ -731,11 +713,7 @@ impl ClearanceSearch {
                     solids.member_turned(j, ra, rb),
                 );
                 let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
-                    .inspect(|&c| {
-                        if c < best[q].0 || (c == best[q].0 && k < best[q].1) {
-                            best[q] = (c, k)
-                        }
-                    });
+                    .inspect(|&c| keep_least(&mut best[q], c, k));
                 seen = (v, pose);
                 row[k] = v;
             }
@@ -828,6 +806,32 @@ impl ClearanceSearch {
         }
         (c, t)
     }
+}
+
+/// The value below which a pair's value at sweep point `k` is worth computing: below its
+/// best so far `best` = (value, point), where a tie at a lower point wins too, and at most
+/// the refinement limit.
+fn beating(best: (f64, usize), k: usize, limit: f64) -> f64 {
+    if k < best.1 {
+        best.0.next_up().min(limit)
+    } else {
+        best.0.min(limit)
+    }
+}
+
+/// `best` = (value, point) becomes (`c`, `k`) where `c` is lower, or equal at a lower point.
+fn keep_least(best: &mut (f64, usize), c: f64, k: usize) {
+    if c < best.0 || (c == best.0 && k < best.1) {
+        *best = (c, k)
+    }
+}
+
+/// How far a pair can have come closer between poses `was` and `now`: each member, given
+/// as (the angle it follows, its reach) by [`Solids::member_reach`], moves by at most its
+/// reach times that angle's change.
+fn pair_moved((ai, ri): (usize, f64), (aj, rj): (usize, f64), now: Pose, was: Pose) -> f64 {
+    let (angle, was) = ([now.theta1, now.theta2], [was.theta1, was.theta2]);
+    ri * (angle[ai] - was[ai]).abs() + rj * (angle[aj] - was[aj]).abs()
 }
 
 /// The signed distance of two boxes if it is below `cut`, found cheaply where it is not: the
