@@ -1538,6 +1538,27 @@ pub fn sensitivity_md(title: &str, s: &crate::results::Sensitivity) -> String {
     md
 }
 
+/// A design's least f1 over the grid (`grid`) or over the continuous workspace, as a floors
+/// table cell ("-" where the report has no certified minimum).
+fn least_f1_md(d: &crate::results::DesignReport, grid: bool) -> String {
+    d.certified.as_ref().map_or("-".to_string(), |c| {
+        format!("{:.3} Hz", if grid { c.grid_hz } else { c.certified_hz })
+    })
+}
+
+/// A design's least lateral stiffness at the tool, as [`least_f1_md`].
+fn least_lateral_md(d: &crate::results::DesignReport, grid: bool) -> String {
+    d.stiffness.as_ref().map_or("-".to_string(), |s| {
+        let l = &s.lateral_min;
+        let v = if grid {
+            l.grid_n_per_um
+        } else {
+            l.certified_n_per_um
+        };
+        format!("{v:.4} N/um")
+    })
+}
+
 /// The floors at the chosen optimum of a Pareto report (the optimise report's table,
 /// [`floors_md`]): each floor, the chosen point's least over the grid and over the
 /// continuous workspace, and the study design's.
@@ -1545,38 +1566,20 @@ pub fn pareto_floors_md(r: &crate::results::ParetoResults) -> String {
     let mut md = String::from(
         "\n**Floors at the chosen optimum** (the front point analysed below; grid: the study's poses):\n\n| floor | bound | chosen optimum, least over the grid | chosen optimum, least over the continuous workspace | study design, least over the workspace |\n|---|---|---|---|---|\n",
     );
-    let f1 = |d: &crate::results::DesignReport, grid: bool| {
-        d.certified.as_ref().map_or("-".to_string(), |c| {
-            format!("{:.3} Hz", if grid { c.grid_hz } else { c.certified_hz })
-        })
-    };
-    let lateral = |d: &crate::results::DesignReport, grid: bool| {
-        d.stiffness.as_ref().map_or("-".to_string(), |s| {
-            let l = &s.lateral_min;
-            format!(
-                "{:.4} N/um",
-                if grid {
-                    l.grid_n_per_um
-                } else {
-                    l.certified_n_per_um
-                }
-            )
-        })
-    };
     if let Some(b) = r.f1_min_hz {
         md.push_str(&format!(
             "| f1 | >= {b:.3} Hz | {} | {} | {} |\n",
-            f1(&r.chosen, true),
-            f1(&r.chosen, false),
-            f1(&r.baseline, false)
+            least_f1_md(&r.chosen, true),
+            least_f1_md(&r.chosen, false),
+            least_f1_md(&r.baseline, false)
         ));
     }
     if let Some(b) = r.stiffness_min_n_per_um {
         md.push_str(&format!(
             "| least lateral stiffness at the tool | >= {b:.4} N/um | {} | {} | {} |\n",
-            lateral(&r.chosen, true),
-            lateral(&r.chosen, false),
-            lateral(&r.baseline, false)
+            least_lateral_md(&r.chosen, true),
+            least_lateral_md(&r.chosen, false),
+            least_lateral_md(&r.baseline, false)
         ));
     }
     md
@@ -1593,28 +1596,18 @@ pub fn floors_md(f: &crate::results::FloorsResult, r: &crate::results::OptimiseR
     ));
     md.push_str("| floor | bound | optimum, least over those poses | optimum, least over the continuous workspace | study design, least over the workspace |\n|---|---|---|---|---|\n");
     if let Some(b) = f.f1_min_hz {
-        let cert = |d: &crate::results::DesignReport| {
-            d.certified
-                .as_ref()
-                .map_or("-".to_string(), |c| format!("{:.3} Hz", c.certified_hz))
-        };
         md.push_str(&format!(
             "| f1 | >= {b:.3} Hz | {:.3} Hz | {} | {} |\n",
             f.optimum_f1_min_hz,
-            cert(&r.optimum),
-            cert(&r.baseline)
+            least_f1_md(&r.optimum, false),
+            least_f1_md(&r.baseline, false)
         ));
     }
     if let (Some(b), Some(v)) = (f.stiffness_min_n_per_um, f.optimum_stiffness_min_n_per_um) {
-        let cert = |d: &crate::results::DesignReport| {
-            d.stiffness.as_ref().map_or("-".to_string(), |s| {
-                format!("{:.4} N/um", s.lateral_min.certified_n_per_um)
-            })
-        };
         md.push_str(&format!(
             "| least lateral stiffness at the tool | >= {b:.4} N/um | {v:.4} N/um | {} | {} |\n",
-            cert(&r.optimum),
-            cert(&r.baseline)
+            least_lateral_md(&r.optimum, false),
+            least_lateral_md(&r.baseline, false)
         ));
     }
     if let Some(w) = &f.without {
