@@ -36,7 +36,8 @@ fn main() {
             cols.iter().map(|&c| f.get(c)?.parse().ok()).collect()
         })
         .collect();
-    let (mut test, mut vals, mut grads, mut again) = (vec![], vec![], vec![], vec![]);
+    let (mut test, mut vals, mut grads, mut again, mut viol) =
+        (vec![], vec![], vec![], vec![], vec![]);
     let mut refused = 0;
     for _ in 0..repeats {
         let problem = kedopt::ked::KedProblem::from_study(&study);
@@ -75,13 +76,21 @@ fn main() {
             std::hint::black_box(problem.explicit_rows(x));
         }
         grads.push(t2.elapsed().as_secs_f64());
+        // the violation check the solver's inner loops make (nothing memoised at these
+        // points: a tolerance no other call uses)
+        let t4 = std::time::Instant::now();
+        for x in &xs {
+            std::hint::black_box(problem.explicit_violation(x, 2e-9));
+        }
+        viol.push(t4.elapsed().as_secs_f64());
     }
     let n = xs.len() as f64;
     let least = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min) * 1e6 / n;
     eprintln!(
-        "least of {repeats}: exact test {:.1} us, known design {:.2} us, row values {:.1} us, rows with gradients {:.1} us",
+        "least of {repeats}: exact test {:.1} us, known design {:.2} us, violation check {:.2} us, row values {:.1} us, rows with gradients {:.1} us",
         least(&test),
         least(&again),
+        least(&viol),
         least(&vals),
         least(&grads)
     );

@@ -184,10 +184,13 @@ pub struct ClearanceConstraint {
     /// for the same point's rows several times a step (each SQP iteration from the centre,
     /// each restoration).
     row_memo: Mutex<std::collections::VecDeque<RowMemo>>,
-    /// The feasibility tests' answers ([`Self::first_violation`]) per (x, tolerance), for the
-    /// rows learnt so far (the count they hold for): a trust-region step asks the same point
-    /// again (its screen and its projection), about 4 calls in 10 in the optimise study.
+    /// The feasibility tests' scans ([`Self::first_violation`]) per point x, for the rows
+    /// learnt so far (the count they hold for): a trust-region step asks the same point again
+    /// (its screen and its projection, at two tolerances), about 4 calls in 10 in the
+    /// optimise study.
     violations: Mutex<ViolationMemo>,
+    /// The rows' members ([`members_of`]) for the rows learnt so far (their count).
+    row_members: Mutex<(usize, Arc<Vec<usize>>)>,
     /// What the constraint has cost: workspace searches and their nanoseconds, row
     /// evaluations and theirs ([`ClearanceConstraint::cost`]).
     /// (shared with its fresh copies: a study's cost adds up over its runs)
@@ -195,7 +198,32 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
-type ViolationMemo = (usize, KeyMap<(Vec<u64>, u64), Option<f64>>);
+/// The violation tests' scans ([`ClearanceConstraint::first_violation`]) for the rows learnt
+/// so far.
+#[derive(Debug, Default)]
+struct ViolationMemo {
+    /// Rows learnt when the scans were made.
+    learnt: usize,
+    /// The originals' members (the ones built at each point).
+    members: Arc<Vec<usize>>,
+    /// Per point x, how far its scan of the rows went.
+    scans: KeyMap<Vec<u64>, Scan>,
+    /// Solids whose members `members` are set to each point's design in turn.
+    scratch: Option<Solids>,
+}
+
+/// One point's scan of the rows, in their order.
+#[derive(Clone, Debug, Default)]
+struct Scan {
+    /// The next row to look at.
+    next: usize,
+    /// The values below zero of the rows scanned, in order (rare: mostly none or one).
+    below: Vec<f64>,
+}
+
+/// Points whose scans are kept (then forgotten all at once): a step asks the same point
+/// again within a few calls, and a small table stays in cache.
+const VIOLATION_MEMO: usize = 4096;
 type Movers = (Vec<Field>, Arc<Vec<[bool; 23]>>);
 
 /// A learnt row: a pair at a pose, with the pose's rotations of A and B.
@@ -285,6 +313,7 @@ impl ClearanceConstraint {
             traces: Default::default(),
             row_memo: Mutex::new(Default::default()),
             violations: Mutex::new(Default::default()),
+            row_members: Mutex::new(Default::default()),
             spent: Default::default(),
         }
     }
@@ -305,6 +334,7 @@ impl ClearanceConstraint {
             traces: self.traces.clone(),
             row_memo: Mutex::new(Default::default()),
             violations: Mutex::new(Default::default()),
+            row_members: Mutex::new(Default::default()),
             spent: self.spent.clone(),
         }
     }
@@ -482,6 +512,16 @@ impl ClearanceConstraint {
         }
     }
 
+    /// The members of the learnt rows `crit` ([`members_of`]), found once for each count of
+    /// rows (rows are only ever added).
+    fn row_members(&self, crit: &[CriticalRow]) -> Arc<Vec<usize>> {
+        let mut m = self.row_members.lock().expect("row members");
+        if m.0 != crit.len() || m.1.is_empty() {
+            *m = (crit.len(), Arc::new(members_of(crit.iter())));
+        }
+        Arc::clone(&m.1)
+    }
+
     /// The first row (in the order of [`Self::rows`]) whose value is below `-tol`: a row's
     /// exact clearance is computed only where its cheap lower bounds do not show it held.
     /// `design` builds `x`'s design, or `None` where its geometry is impossible (no row then);
@@ -497,37 +537,80 @@ impl ClearanceConstraint {
         if crit.is_empty() {
             return None;
         }
-        let key = (crate::optim::evaluator::cache_key(x), tol.to_bits());
-        {
-            let mut memo = self.violations.lock().expect("violation memo");
-            if memo.0 != crit.len() {
-                // rows learnt since: the answers were for fewer rows
-                *memo = (crit.len(), KeyMap::default());
-            }
-            if let Some(&v) = memo.1.get(&key) {
-                return v;
-            }
+        if !(tol >= 0.0) {
+            // (the scans serve tolerances from 0 up; a negative one is computed for itself)
+            let design = design()?;
+            self.count(1);
+            let solids = self
+                .scratch
+                .with_members_of(&design, &self.row_members(&crit));
+            let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
+            return crit.iter().filter(|r| r.image_of.is_none()).find_map(|r| {
+                let c = solids.pair_clearance_turned(r.pair, &r.turns, cut)?;
+                let value = c - self.floor - CLEARANCE_SAFETY;
+                (value < ROW_BAND && !(value >= -tol)).then_some(value)
+            });
         }
+        let mut memo = self.violations.lock().expect("violation memo");
+        if memo.learnt != crit.len() {
+            // rows learnt since: the scans were of fewer rows
+            memo.learnt = crit.len();
+            memo.members = self.row_members(&crit);
+            memo.scans.clear();
+        }
+        if memo.scans.len() >= VIOLATION_MEMO {
+            memo.scans.clear();
+        }
+        let key = crate::optim::evaluator::cache_key(x);
+        let mut scan = match memo.scans.get(&key) {
+            Some(s) => {
+                // the rows found below zero so far, in order: the first below -tol answers
+                if let Some(&v) = s.below.iter().find(|&&v| !(v >= -tol)) {
+                    return Some(v);
+                }
+                if s.next == crit.len() {
+                    return None;
+                }
+                s.clone()
+            }
+            None => Scan::default(),
+        };
         let design = design()?;
         self.count(1);
-        let solids = self
-            .scratch
-            .with_members_of(&design, &members_of(crit.iter()));
-        // a clearance at least this leaves its row's value above -tol (with room for the
-        // rounding of the subtraction)
-        let cut = self.floor + CLEARANCE_SAFETY - tol + 1e-12;
-        // (an image holds where its original does: the same clearance)
-        let v = crit.iter().filter(|r| r.image_of.is_none()).find_map(|r| {
-            let c = solids.pair_clearance_turned(r.pair, &r.turns, cut)?;
+        let ViolationMemo {
+            members, scratch, ..
+        } = &mut *memo;
+        let solids = scratch.get_or_insert_with(|| self.scratch.clone());
+        solids.set_members_of(&design, members);
+        // The scan goes on from where an earlier one at this point stopped, with the cut of
+        // tolerance 0: a clearance at least this leaves its row's value above 0 (with room
+        // for the rounding of the subtraction). A distance below a tolerance's own (lower)
+        // cut is found the same either way, and a row whose value lies between the two is no
+        // violation at that tolerance, so every tolerance's answer is the first of the
+        // scan's values below -tol: the answer the scan with its own cut gives.
+        let cut = self.floor + CLEARANCE_SAFETY + 1e-12;
+        let mut answer = None;
+        while scan.next < crit.len() {
+            let r = &crit[scan.next];
+            scan.next += 1;
+            // (an image holds where its original does: the same clearance)
+            if r.image_of.is_some() {
+                continue;
+            }
+            let Some(c) = solids.pair_clearance_turned(r.pair, &r.turns, cut) else {
+                continue;
+            };
             let value = c - self.floor - CLEARANCE_SAFETY;
-            (value < ROW_BAND && !(value >= -tol)).then_some(value)
-        });
-        self.violations
-            .lock()
-            .expect("violation memo")
-            .1
-            .insert(key, v);
-        v
+            if !(value >= 0.0) {
+                scan.below.push(value);
+                if !(value >= -tol) {
+                    answer = Some(value);
+                    break;
+                }
+            }
+        }
+        memo.scans.insert(key, scan);
+        answer
     }
 
     /// The rows at the learnt poses, with one-sided-difference gradients in the variables
@@ -579,7 +662,7 @@ impl ClearanceConstraint {
         // only the rows' members are built
         let solids = self
             .scratch
-            .with_members_of(design, &members_of(crit.iter()));
+            .with_members_of(design, &self.row_members(&crit));
         // the rows near activity: a row's exact value is computed only below the band (an
         // image's is its original's); the solver's linearisation keeps only the rows within
         // the narrower gradient band, so the distances are cut off there
@@ -1116,6 +1199,36 @@ mod tests {
         let first = p.explicit_values(&cross).into_iter().find(|v| *v < -1e-9);
         assert_eq!(Some(v), first);
         assert_eq!(p.explicit_violation(&cross, 1e-9), Some(v), "asked again");
+    }
+
+    /// One scan of the rows at a point serves every tolerance (`first_violation` goes on
+    /// from where an earlier call at that point stopped): asked at tolerances that take in
+    /// more and more of the broken rows, in an order that makes it go on and come back, each
+    /// answer is the first row below -tol as the rows' own values give them.
+    #[test]
+    fn the_violation_scan_answers_every_tolerance() {
+        let p = optimise_problem();
+        // the crossbar's rows learnt first (broken by about 1 mm), then the base's (4 mm);
+        // with both at their deepest, a later row is broken by more than the first
+        let (base, cross) = (at_upper(&p, "a_base.h"), at_upper(&p, "a_cross.h"));
+        assert!(p.explicit_check(&cross).is_err() && p.explicit_check(&base).is_err());
+        let mut both = base.clone();
+        let k = p.keys.iter().position(|n| *n == "a_cross.h").unwrap();
+        both[k] = cross[k];
+        let values = p.explicit_values(&both);
+        let first = |tol: f64| values.iter().copied().find(|v| !(*v >= -tol));
+        let broken: Vec<f64> = values.iter().copied().filter(|v| *v < 0.0).collect();
+        let v0 = first(0.0).expect("a broken row");
+        assert!(
+            broken.iter().any(|v| *v < v0),
+            "the test needs a later row broken by more than the first: {broken:?}"
+        );
+        // 0 (the first broken row), just past it (the scan goes on), past every row (none),
+        // then back to 0 and in between (answered from the scan)
+        let deepest = broken.iter().copied().fold(0.0f64, f64::min);
+        for tol in [0.0, -v0 + 1e-9, -deepest + 1e-9, 0.0, 0.5 * (-v0 - deepest)] {
+            assert_eq!(p.explicit_violation(&both, tol), first(tol), "tol {tol}");
+        }
     }
 
     /// The rows of a colliding design (A's base at its deepest into B's long sides), learnt

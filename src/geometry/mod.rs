@@ -49,6 +49,9 @@ impl Obb {
     }
 
     /// The box moved rigidly: rotated by `r` about the origin, then shifted by `t`.
+    // (inlined wherever it is called: the sweeps place boxes in their innermost loops, and
+    // left to the partitioning of codegen units it was once a call, 10 % of a sweep)
+    #[inline]
     pub fn moved(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> Self {
         Obb {
             centre: r * self.centre + t,

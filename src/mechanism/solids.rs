@@ -281,6 +281,7 @@ impl Solids {
     }
 
     /// The rigid motion of member `m` at a pose, from the two rotations.
+    #[inline]
     fn motion(
         &self,
         m: usize,
@@ -351,6 +352,7 @@ impl Solids {
     }
 
     /// Member `m` with A and B turned by `ra`, `rb` ([`Solids::rotations`]).
+    #[inline]
     pub fn member_turned(&self, m: usize, ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> Obb {
         let (r, t) = self.motion(m, ra, rb);
         self.home[m].moved(&r, &t)
