@@ -403,6 +403,42 @@ fn paint_panel<DB: DrawingBackend>(
         }
     }
     let has_finite = m.values.iter().flatten().any(|v| v.is_finite());
+    // The markers' label boxes, placed first (in the plot's pixels): the contour labels keep
+    // clear of them and of the markers. A label that would cover an earlier one goes below it.
+    let plot = chart.plotting_area().strip_coord_spec();
+    let (base_x, base_y) = chart.plotting_area().get_base_pixel();
+    let (pw_i, ph_i) = plot.dim_in_pixel();
+    let mut taken: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let mut marker_boxes: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let markers: Vec<&Marker> = m
+        .markers
+        .iter()
+        .filter(|k| k.x.is_finite() && k.y.is_finite())
+        .collect();
+    let mut boxes: Vec<Option<(i32, i32, i32, i32)>> = Vec::with_capacity(markers.len());
+    for k in &markers {
+        let (px, py) = chart.backend_coord(&(k.x, k.y));
+        let (px, py) = (px - base_x, py - base_y);
+        // the marker itself (its circle of radius 7)
+        marker_boxes.push((px - 8, py - 8, 16, 16));
+        if k.label.is_empty() {
+            boxes.push(None);
+            continue;
+        }
+        let (tw, th) = plot
+            .estimate_text_size(&k.label, &text(LEGEND_PX))
+            .unwrap_or((0, 0));
+        let b = place_label(
+            (px, py),
+            (tw as i32, th as i32),
+            (pw_i as i32, ph_i as i32),
+            &taken,
+        );
+        taken.push(b);
+        boxes.push(Some(b));
+    }
+    let keep_clear: Vec<(i32, i32, i32, i32)> =
+        taken.iter().chain(&marker_boxes).copied().collect();
     match m.polar.as_ref().filter(|p| p.valid()) {
         None => {
             chart.draw_series(cells)?;
@@ -413,7 +449,7 @@ fn paint_panel<DB: DrawingBackend>(
                 [(x0, y0), (x1, y1)],
                 OUTSIDE_GREY.filled(),
             )))?;
-            draw_polar(&mut chart, p, lo, hi)?;
+            draw_polar(&mut chart, p, lo, hi, &keep_clear)?;
         }
     }
     // Frame the plotting area so the map edge reads clearly.
@@ -431,38 +467,17 @@ fn paint_panel<DB: DrawingBackend>(
     let ys = chart.plotting_area().get_pixel_range().1;
     let plot_span = (ys.start, ys.end);
 
-    // Markers.
-    let plot = chart.plotting_area().strip_coord_spec();
-    let (base_x, base_y) = chart.plotting_area().get_base_pixel();
-    // Label boxes drawn so far: a label that would cover one goes below it.
-    let mut taken: Vec<(i32, i32, i32, i32)> = Vec::new();
-    for k in m
-        .markers
-        .iter()
-        .filter(|k| k.x.is_finite() && k.y.is_finite())
-    {
+    // Markers, and their labels where they were placed.
+    for (k, b) in markers.iter().zip(&boxes) {
         chart.draw_series(std::iter::once(
             EmptyElement::at((k.x, k.y))
                 + Circle::new((0, 0), 7, WHITE.filled())
                 + Circle::new((0, 0), 7, BLACK.stroke_width(2))
                 + Circle::new((0, 0), 2, BLACK.filled()),
         ))?;
-        let (px, py) = chart.backend_coord(&(k.x, k.y));
-        let style = text(LEGEND_PX);
-        let (tw, th) = plot.estimate_text_size(&k.label, &style).unwrap_or((0, 0));
-        let (px, py) = (px - base_x, py - base_y);
-        let (pw_i, ph_i) = plot.dim_in_pixel();
-        if k.label.is_empty() {
-            continue;
+        if let Some((lx, ly, _, _)) = *b {
+            draw_boxed_label(&plot, &k.label, (lx, ly), &text(LEGEND_PX))?;
         }
-        let (lx, ly, w, h) = place_label(
-            (px, py),
-            (tw as i32, th as i32),
-            (pw_i as i32, ph_i as i32),
-            &taken,
-        );
-        taken.push((lx, ly, w, h));
-        draw_boxed_label(&plot, &k.label, (lx, ly), &style)?;
     }
 
     if with_bar {
@@ -483,6 +498,7 @@ fn draw_polar<DB: DrawingBackend>(
     p: &Polar,
     lo: f64,
     hi: f64,
+    keep_clear: &[(i32, i32, i32, i32)],
 ) -> Result<()> {
     let colour = |v: f64| {
         if v.is_finite() {
@@ -510,7 +526,11 @@ fn draw_polar<DB: DrawingBackend>(
         }
     }
     chart.draw_series(sectors)?;
-    // contour lines at round values, each labelled once where it is nearest the rim on the right
+    // contour lines at round values, each labelled once where it runs about two thirds out
+    // (on the right if it can), clear of the markers, their labels and the other values
+    let area = chart.plotting_area().strip_coord_spec();
+    let (base_x, base_y) = chart.plotting_area().get_base_pixel();
+    let mut taken: Vec<(i32, i32, i32, i32)> = keep_clear.to_vec();
     let finite: Vec<f64> = p.values.iter().copied().filter(|v| v.is_finite()).collect();
     if let Some((vmin, vmax)) = finite_bounds(finite.iter().copied()) {
         let (levels, decimals) = contour_levels(vmin, vmax, 8);
@@ -529,13 +549,28 @@ fn draw_polar<DB: DrawingBackend>(
                 let r = q.0.hypot(q.1) / p.s_max;
                 (r - 0.65).abs() - 0.2 * (q.0 / p.s_max)
             };
-            let at = segs
+            let mut at: Vec<(f64, f64)> = segs
                 .iter()
                 .map(|s| ((s[0].0 + s[1].0) / 2.0, (s[0].1 + s[1].1) / 2.0))
-                .min_by(|a, b| score(a).total_cmp(&score(b)))
-                .unwrap();
+                .collect();
+            at.sort_by(|a, b| score(a).total_cmp(&score(b)));
             let label = format!("{level:.decimals$}");
             let style = text(LEGEND_PX + 1.0).pos(Pos::new(HPos::Center, VPos::Center));
+            let (tw, th) = area.estimate_text_size(&label, &style).unwrap_or((0, 0));
+            let centres: Vec<(i32, i32)> = at
+                .iter()
+                .map(|q| {
+                    let (x, y) = chart.backend_coord(q);
+                    (x - base_x, y - base_y)
+                })
+                .collect();
+            // (no free place: the line goes unlabelled; the colour bar still reads it)
+            let Some(pick) = free_label_at(&centres, (tw as i32, th as i32), &taken) else {
+                continue;
+            };
+            let (cx, cy) = centres[pick];
+            taken.push(label_box((cx, cy), (tw as i32, th as i32)));
+            let at = at[pick];
             // a white halo, then black: readable on every colour of the scale
             for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
                 chart.draw_series(std::iter::once(
@@ -589,6 +624,28 @@ pub(super) fn contour_levels(lo: f64, hi: f64, n: usize) -> (Vec<f64>, usize) {
         decimals += 1;
     }
     (v, decimals)
+}
+
+/// The box (left, top, width, height) of a text of size `t` centred at `c` in pixels, with a
+/// pixel of halo around it.
+fn label_box(c: (i32, i32), t: (i32, i32)) -> (i32, i32, i32, i32) {
+    (c.0 - t.0 / 2 - 2, c.1 - t.1 / 2 - 2, t.0 + 4, t.1 + 4)
+}
+
+/// The first of the candidate centres `centres` (in order of preference) where a text of
+/// size `t` covers none of the boxes `taken`, or `None`.
+fn free_label_at(
+    centres: &[(i32, i32)],
+    t: (i32, i32),
+    taken: &[(i32, i32, i32, i32)],
+) -> Option<usize> {
+    let overlaps = |a: (i32, i32, i32, i32), b: &(i32, i32, i32, i32)| {
+        a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
+    };
+    centres.iter().position(|&c| {
+        let b = label_box(c, t);
+        !taken.iter().any(|q| overlaps(b, q))
+    })
 }
 
 /// Where a marker's label box goes (top-left corner, width, height), the marker at `p` in the
@@ -772,7 +829,7 @@ fn paint_colour_bar<DB: DrawingBackend>(
 
 #[cfg(test)]
 mod label_tests {
-    use super::place_label;
+    use super::{free_label_at, label_box, place_label};
 
     fn overlap(a: (i32, i32, i32, i32), b: (i32, i32, i32, i32)) -> bool {
         a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
@@ -794,6 +851,27 @@ mod label_tests {
         // near the right edge the label goes left
         let d = place_label((490, 200), (60, 14), plot, &[]);
         assert_eq!(d.0, 490 - 14 - 60);
+    }
+
+    /// A contour's value goes to its first preferred place that covers no marker, marker label
+    /// or earlier value: the first place under a marker's label is passed over, the second
+    /// (clear by a pixel beyond the halo) taken; where every place is covered, none.
+    #[test]
+    fn contour_values_keep_clear_of_markers_and_each_other() {
+        let t = (20, 10);
+        // a marker label box over (100..180, 50..70)
+        let taken = vec![(100, 50, 80, 20)];
+        // at (150, 60) inside it; at (150, 85) its box (138..162, 78..92) is clear of it
+        assert_eq!(free_label_at(&[(150, 60), (150, 85)], t, &taken), Some(1));
+        // the value's box with its halo spans y - 7 .. y + 7: at y = 76 it covers the label's
+        // last row (69), at 77 it starts where the label ends
+        assert_eq!(free_label_at(&[(150, 76)], t, &taken), None);
+        assert_eq!(free_label_at(&[(150, 77)], t, &taken), Some(0));
+        // a second value at the first's place is passed over
+        let mut taken = taken;
+        taken.push(label_box((150, 85), t));
+        assert_eq!(free_label_at(&[(150, 85), (150, 60)], t, &taken), None);
+        assert_eq!(free_label_at(&[(150, 85), (300, 85)], t, &taken), Some(1));
     }
 
     /// At the bottom edge, where the drawing clamps a box into the plot, three labels of
