@@ -154,13 +154,22 @@ pub(crate) trait Paint {
 
 const MAX_SIDE: u32 = 16_384;
 
-/// Draws `p` twice (SVG and bitmap) on a white background and encodes the PNG.
-pub(crate) fn render<P: Paint>(width: u32, height: u32, p: &P) -> Result<Figure> {
+/// Draws `p` twice (SVG and bitmap) on a white background and encodes the PNG; the two
+/// drawings are independent and run side by side (on the pool's threads: a report's figures
+/// cost about half the wall time they did one after the other).
+pub(crate) fn render<P: Paint + Sync>(width: u32, height: u32, p: &P) -> Result<Figure> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
         return Err(PlotError::InvalidSize { width, height });
     }
     ensure_font()?;
+    let (svg, png) = rayon::join(|| svg_of(width, height, p), || png_of(width, height, p));
+    Ok(Figure {
+        svg: svg?,
+        png: png?,
+    })
+}
 
+fn svg_of<P: Paint>(width: u32, height: u32, p: &P) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
@@ -168,7 +177,10 @@ pub(crate) fn render<P: Paint>(width: u32, height: u32, p: &P) -> Result<Figure>
         p.paint(&root)?;
         root.present()?;
     }
+    Ok(svg)
+}
 
+fn png_of<P: Paint>(width: u32, height: u32, p: &P) -> Result<Vec<u8>> {
     let mut buf = vec![255u8; width as usize * height as usize * 3];
     {
         let backend = BitMapBackend::with_buffer(&mut buf, (width, height));
@@ -177,7 +189,6 @@ pub(crate) fn render<P: Paint>(width: u32, height: u32, p: &P) -> Result<Figure>
         p.paint(&root)?;
         root.present()?;
     }
-
     let mut png = Vec::new();
     {
         use image::ImageEncoder;
@@ -185,7 +196,7 @@ pub(crate) fn render<P: Paint>(width: u32, height: u32, p: &P) -> Result<Figure>
             .write_image(&buf, width, height, image::ColorType::Rgb8)
             .map_err(|e| PlotError::Encode(e.to_string()))?;
     }
-    Ok(Figure { svg, png })
+    Ok(png)
 }
 
 // ---------------------------------------------------------------------------
