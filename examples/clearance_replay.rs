@@ -77,7 +77,7 @@ fn main() {
         }
         grads.push(t2.elapsed().as_secs_f64());
         // the violation check the solver's inner loops make (nothing memoised at these
-        // points: a tolerance no other call uses)
+        // points: nothing earlier in this repeat asked for a violation)
         let t4 = std::time::Instant::now();
         for x in &xs {
             std::hint::black_box(problem.explicit_violation(x, 2e-9));

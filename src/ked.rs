@@ -222,7 +222,8 @@ struct Scan {
 }
 
 /// Points whose scans are kept (then forgotten all at once): a step asks the same point
-/// again within a few calls, and a small table stays in cache.
+/// again within a few calls, and a bounded table (about 1 MB) stays in the L2 and L3 caches
+/// where the unbounded one grew with the run.
 const VIOLATION_MEMO: usize = 4096;
 type Movers = (Vec<Field>, Arc<Vec<[bool; 23]>>);
 
@@ -1226,9 +1227,19 @@ mod tests {
         // 0 (the first broken row), just past it (the scan goes on), past every row (none),
         // then back to 0 and in between (answered from the scan)
         let deepest = broken.iter().copied().fold(0.0f64, f64::min);
-        for tol in [0.0, -v0 + 1e-9, -deepest + 1e-9, 0.0, 0.5 * (-v0 - deepest)] {
+        for tol in [0.0, -v0 + 1e-9, -deepest + 1e-9] {
             assert_eq!(p.explicit_violation(&both, tol), first(tol), "tol {tol}");
         }
+        // the whole scan is now known: any tolerance is answered without computing a row
+        let before = p.clearance.cost().row_calls;
+        for tol in [0.0, 0.5 * (-v0 - deepest), 1.0] {
+            assert_eq!(p.explicit_violation(&both, tol), first(tol), "tol {tol}");
+        }
+        assert_eq!(
+            p.clearance.cost().row_calls,
+            before,
+            "answered from the scan"
+        );
     }
 
     /// The rows of a colliding design (A's base at its deepest into B's long sides), learnt

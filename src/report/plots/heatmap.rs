@@ -419,8 +419,8 @@ fn paint_panel<DB: DrawingBackend>(
     for k in &markers {
         let (px, py) = chart.backend_coord(&(k.x, k.y));
         let (px, py) = (px - base_x, py - base_y);
-        // the marker itself (its circle of radius 7)
-        marker_boxes.push((px - 8, py - 8, 16, 16));
+        // the marker itself (its circle of radius 7 and its 2-pixel stroke)
+        marker_boxes.push((px - 9, py - 9, 19, 19));
         if k.label.is_empty() {
             boxes.push(None);
             continue;
@@ -626,8 +626,8 @@ pub(super) fn contour_levels(lo: f64, hi: f64, n: usize) -> (Vec<f64>, usize) {
     (v, decimals)
 }
 
-/// The box (left, top, width, height) of a text of size `t` centred at `c` in pixels, with a
-/// pixel of halo around it.
+/// The box (left, top, width, height) of a text of size `t` centred at `c` in pixels, with
+/// two pixels around it (the one-pixel halo and a pixel of air).
 fn label_box(c: (i32, i32), t: (i32, i32)) -> (i32, i32, i32, i32) {
     (c.0 - t.0 / 2 - 2, c.1 - t.1 / 2 - 2, t.0 + 4, t.1 + 4)
 }
