@@ -639,13 +639,15 @@ fn free_label_at(
     t: (i32, i32),
     taken: &[(i32, i32, i32, i32)],
 ) -> Option<usize> {
-    let overlaps = |a: (i32, i32, i32, i32), b: &(i32, i32, i32, i32)| {
-        a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
-    };
     centres.iter().position(|&c| {
         let b = label_box(c, t);
-        !taken.iter().any(|q| overlaps(b, q))
+        !taken.iter().any(|q| boxes_overlap(b, q))
     })
+}
+
+/// Whether two boxes (left, top, width, height) in pixels cover a common pixel.
+fn boxes_overlap(a: (i32, i32, i32, i32), b: &(i32, i32, i32, i32)) -> bool {
+    a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
 }
 
 /// Where a marker's label box goes (top-left corner, width, height), the marker at `p` in the
@@ -674,11 +676,7 @@ fn place_label(
             y.clamp(PAD, y_max),
         )
     };
-    let free = |(lx, ly): (i32, i32)| {
-        !taken
-            .iter()
-            .any(|&(x, y, w2, h2)| lx < x + w2 && x < lx + w && ly < y + h2 && y < ly + h)
-    };
+    let free = |(lx, ly): (i32, i32)| !taken.iter().any(|q| boxes_overlap((lx, ly, w, h), q));
     let ly0 = py - th / 2;
     let side = if fits_right { right } else { left };
     let beside = [
@@ -831,6 +829,7 @@ fn paint_colour_bar<DB: DrawingBackend>(
 mod label_tests {
     use super::{free_label_at, label_box, place_label};
 
+    // (the tests' own overlap rule, written apart from the code's `boxes_overlap`)
     fn overlap(a: (i32, i32, i32, i32), b: (i32, i32, i32, i32)) -> bool {
         a.0 < b.0 + b.2 && b.0 < a.0 + a.2 && a.1 < b.1 + b.3 && b.1 < a.1 + a.3
     }
