@@ -6,42 +6,14 @@ use crate::exec::Executor;
 use crate::kinematics::Pose;
 use crate::mechanism::{Design, Field, ModelSpec};
 use crate::optim::{Aggregate, EvalOutcome, ExplicitRow, LinearConstraint, Problem};
-use std::collections::HashMap;
 
 use std::sync::{Arc, Mutex};
 
 use crate::mechanism::clearance::{least, ClearanceSearch, PairMinimum, SweepTraces};
 use crate::mechanism::solids::{orbit, pair_name, Solids};
 
-/// The memos' hash of a design's variable bits (`optim::evaluator::cache_key`): a
-/// multiply-rotate mix of each 64-bit word (as rustc's FxHash), which is all keys of 17
-/// exact bit patterns need; SipHash's resistance to chosen keys buys nothing here and cost a
-/// third of a memo's answer.
-#[derive(Clone, Copy, Default)]
-struct KeyHasher(u64);
-
-impl std::hash::Hasher for KeyHasher {
-    fn finish(&self) -> u64 {
-        // (the product's high bits folded into the low ones, which pick the bucket)
-        self.0 ^ (self.0 >> 32)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for c in bytes.chunks(8) {
-            let mut w = [0u8; 8];
-            w[..c.len()].copy_from_slice(c);
-            self.write_u64(u64::from_le_bytes(w));
-        }
-    }
-    fn write_u64(&mut self, w: u64) {
-        self.0 = (self.0.rotate_left(5) ^ w).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    fn write_usize(&mut self, w: usize) {
-        self.write_u64(w as u64);
-    }
-}
-
-/// A memo keyed by a design's variable bits.
-type KeyMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<KeyHasher>>;
+/// A memo keyed by a design's variable bits (`optim::evaluator::cache_key`).
+type KeyMap<K, V> = crate::bits::BitsMap<K, V>;
 use crate::study::{Objective, Study};
 
 /// A linear rule `sum(coefficient * value of key) <= upper` as `(name, terms, upper)`.

@@ -2,6 +2,7 @@
 //! 2-DoF rotational parallel mechanism with an articulated travelling platform.
 
 pub mod analysis;
+pub mod bits;
 pub mod cli;
 pub mod exec;
 pub mod fe;

@@ -275,3 +275,28 @@ fn check_refuses_a_stiffness_run_against_a_frequency_baseline() {
     assert_ne!(code, Some(0), "{err}");
     assert!(err.contains("maximise different quantities"), "{err}");
 }
+
+/// A stiffness baseline's tolerance legend names its objective K, not F (the rule is the
+/// same relative one); a frequency baseline's names F.
+#[test]
+fn check_legend_names_the_baselines_objective() {
+    let text = std::fs::read_to_string("tests/baselines/ci.json").unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (maximise, want, not) in [
+        ("stiffness", "\n  K     ", "\n  F     "),
+        ("f1", "\n  F     ", "\n  K     "),
+    ] {
+        v["maximise"] = serde_json::json!(maximise);
+        let dir = tmp(&format!("ci-legend-{maximise}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("results.json"), serde_json::to_string(&v).unwrap()).unwrap();
+        let base = dir.join("baseline.json");
+        std::fs::write(&base, serde_json::to_string(&v).unwrap()).unwrap();
+        let (code, err) = check(&dir, base.to_str().unwrap());
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            err.contains(want) && !err.contains(not),
+            "{maximise}: {err}"
+        );
+    }
+}

@@ -376,8 +376,14 @@ pub fn check(
             t.why = "--rtol on the command line".into();
         }
     }
+    // (a stiffness baseline's objective is K [N/um], compared by the same relative rule)
+    let objective = if base["maximise"] == "stiffness" {
+        "K"
+    } else {
+        "F"
+    };
     eprintln!(
-        "tolerances ({}):\n  F     {:e} of the baseline value: {}\n  mass  {:e} of the baseline value: {}\n  design values  {:e} of the variable's range: {}\n  evaluations  {} (absolute): {}\n  status  equal",
+        "tolerances ({}):\n  {objective}     {:e} of the baseline value: {}\n  mass  {:e} of the baseline value: {}\n  design values  {:e} of the variable's range: {}\n  evaluations  {} (absolute): {}\n  status  equal",
         if stored { "stored in the baseline" } else { "built-in: the baseline stores none" },
         tol.objective_hz.value,
         tol.objective_hz.why,

@@ -100,11 +100,15 @@ pub struct SweepTraces {
     rim: RimTurns,
 }
 
-/// Rotations of A and B by boundary parameter (its bits), at most [`RIM_TURNS`] kept.
+/// Rotations of A and B by boundary parameter (its bits), at most [`RIM_TURNS`] kept, each
+/// as the sines and cosines of theta1 and theta2 (32 bytes, where the two matrices take 144:
+/// a run polls about 1500 parameters, and the smaller table stays in the cache that the FE
+/// solves between two tests share; the matrices are rebuilt from the same numbers as
+/// `kinematics::rx` and `ry` build them, bit for bit).
 #[derive(Clone, Debug, Default)]
-struct RimTurns(std::collections::HashMap<u64, Turns>);
+struct RimTurns(crate::bits::BitsMap<u64, [f64; 4]>);
 
-/// Boundary parameters whose rotations are kept (about 0.6 MB).
+/// Boundary parameters whose rotations are kept (about 0.2 MB).
 const RIM_TURNS: usize = 4096;
 
 impl RimTurns {
@@ -112,16 +116,26 @@ impl RimTurns {
         if self.0.len() >= RIM_TURNS {
             self.0.clear();
         }
-        *self
-            .0
-            .entry(t.to_bits())
-            .or_insert_with(|| rim_turns(space, t))
+        let [s1, c1, s2, c2] = *self.0.entry(t.to_bits()).or_insert_with(|| {
+            let pose = rim_pose(space, t);
+            let ((s1, c1), (s2, c2)) = (pose.theta1.sin_cos(), pose.theta2.sin_cos());
+            [s1, c1, s2, c2]
+        });
+        (
+            nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, c1, -s1, 0.0, s1, c1),
+            nalgebra::Matrix3::new(c2, 0.0, s2, 0.0, 1.0, 0.0, -s2, 0.0, c2),
+        )
     }
 }
 
-/// The rotations of A and B at boundary parameter `t` (as a poll there places the members).
+/// The pose a poll at boundary parameter `t` places the members at.
+fn rim_pose(space: &Space, t: f64) -> Pose {
+    space.pose(space.project(space.boundary(t)))
+}
+
+/// The rotations of A and B at boundary parameter `t`.
 fn rim_turns(space: &Space, t: f64) -> Turns {
-    Solids::rotations(space.pose(space.project(space.boundary(t))))
+    Solids::rotations(rim_pose(space, t))
 }
 
 /// Every representative pair's trace at one design.
@@ -846,4 +860,34 @@ pub fn least(pairs: &[PairMinimum]) -> Option<PairMinimum> {
         .iter()
         .copied()
         .min_by(|a, b| a.clearance.total_cmp(&b.clearance))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Self-consistency: the rim table's rotations are those computed from the pose, bit for
+    /// bit, on a hit and on a miss, for the disk and the box workspace.
+    #[test]
+    fn rim_table_gives_the_computed_rotations() {
+        let disk = Space::of(&Workspace::default_cone());
+        let rect = Space::Rect {
+            lo: [-0.4, -0.3],
+            hi: [0.35, 0.3],
+            n: [3, 3],
+        };
+        for space in [disk, rect] {
+            let mut table = RimTurns::default();
+            for k in 0..50 {
+                let t = k as f64 / 37.0 + 1e-3;
+                for _ in 0..2 {
+                    let (a, b) = table.get(t, &space);
+                    let (ra, rb) = rim_turns(&space, t);
+                    for (x, y) in a.iter().chain(b.iter()).zip(ra.iter().chain(rb.iter())) {
+                        assert_eq!(x.to_bits(), y.to_bits(), "t {t}");
+                    }
+                }
+            }
+        }
+    }
 }
