@@ -150,17 +150,31 @@ pub fn certify_worst(
     extra: &[Pose],
     exec: &Executor,
 ) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
-    init_threads();
-    // one model of the design for the sweep and the searches
-    design.check_geometry()?;
-    let fast = FastModel::for_modes(design, model, 1)?;
-    let mut eval = |poses: &[Pose]| -> Result<Vec<f64>, AnalysisError> {
-        Ok(model_frequencies_on(exec, &fast, poses, 1, WARM_CHAIN)?
+    certify_least(design, model, ws, samples, grid_f1, extra, |fast, poses| {
+        Ok(model_frequencies_on(exec, fast, poses, 1, WARM_CHAIN)?
             .iter()
             .map(|f| f[0])
             .collect())
-    };
-    let w = search_least(ws, samples, grid_f1, extra, &mut eval)?;
+    })
+}
+
+/// The search of [`search_least`] on one model of the design (for the sweep and the
+/// searches), `per_pose` the value searched at given poses.
+fn certify_least(
+    design: &Design,
+    model: ModelSpec,
+    ws: &Workspace,
+    samples: &[Sample],
+    grid: &[f64],
+    extra: &[Pose],
+    per_pose: impl Fn(&FastModel, &[Pose]) -> Result<Vec<f64>, AnalysisError>,
+) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
+    init_threads();
+    design.check_geometry()?;
+    let fast = FastModel::for_modes(design, model, 1)?;
+    let w = search_least(ws, samples, grid, extra, &mut |poses| {
+        per_pose(&fast, poses)
+    })?;
     Ok(certified_of(&w, model))
 }
 
@@ -198,19 +212,14 @@ pub fn certify_worst_stiffness(
     load: &crate::analysis::ToolLoad,
     exec: &Executor,
 ) -> Result<(CertifiedMinimum, Pose), AnalysisError> {
-    init_threads();
-    design.check_geometry()?;
-    let fast = FastModel::for_modes(design, model, 1)?;
-    let mut eval = |poses: &[Pose]| -> Result<Vec<f64>, AnalysisError> {
+    certify_least(design, model, ws, samples, grid_k, extra, |fast, poses| {
         Ok(
-            crate::analysis::model_stiffness_on(exec, &fast, poses, load)?
+            crate::analysis::model_stiffness_on(exec, fast, poses, load)?
                 .iter()
                 .map(|s| s.k_n_per_um.lateral_min)
                 .collect(),
         )
-    };
-    let w = search_least(ws, samples, grid_k, extra, &mut eval)?;
-    Ok(certified_of(&w, model))
+    })
 }
 
 /// What [`search_least`] found.

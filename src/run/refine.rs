@@ -333,3 +333,72 @@ fn extend_records(
             .collect()
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::{EvalOutcome, Problem};
+
+    /// A record of `problem` at its start, with the per-pose values evaluate gives.
+    fn record(problem: &KedProblem) -> Record {
+        let x = problem.start.clone();
+        let EvalOutcome::Ok { per_pose, .. } = problem.evaluate(&x) else {
+            panic!("the start evaluates");
+        };
+        Record {
+            id: 0,
+            solver: "test".into(),
+            objective: per_pose.iter().cloned().reduce(f64::min),
+            mass: problem.design(&x).mass(),
+            feasible: true,
+            per_pose,
+            x,
+            error: None,
+            wall_s: 0.0,
+            second: vec![],
+            violation: None,
+            screened: false,
+            constraints: vec![],
+        }
+    }
+
+    /// The certified least stiffness of a record searches from the poses pose refinement added
+    /// as it does for f1 (a local search from each added pose, after the grid's and the
+    /// boundary's starts), and never ends above the value at an added pose. The added pose is
+    /// where the grid's least K would fall between samples: half way from the grid's least
+    /// sample towards the workspace centre.
+    #[test]
+    fn certified_stiffness_searches_from_the_added_poses() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/ci.toml");
+        let study = Study::load(&path).unwrap();
+        let mut problem = KedProblem::from_study(&study);
+        problem.maximise = crate::study::Maximise::Stiffness;
+        let plain = record(&problem);
+        let (c0, _) = certify_record(&study, &problem, &plain).unwrap();
+        let g0 = plain
+            .per_pose
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap()
+            .0;
+        let at = study.samples[g0].pose;
+        let added = crate::kinematics::Pose::new(0.5 * at.theta1, 0.5 * at.theta2);
+        problem.poses.push(added);
+        let with = record(&problem);
+        let k_added = *with.per_pose.last().unwrap();
+        let (c1, _) = certify_record(&study, &problem, &with).unwrap();
+        assert_eq!(
+            c1.starts,
+            c0.starts + 1,
+            "one more local search, from the added pose"
+        );
+        assert!(c1.evaluations > c0.evaluations);
+        assert!(
+            c1.certified_hz <= k_added,
+            "{} > {k_added}",
+            c1.certified_hz
+        );
+        assert!(c1.certified_hz <= c0.certified_hz + 1e-9 * c0.certified_hz.abs());
+    }
+}
