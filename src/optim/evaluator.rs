@@ -46,8 +46,8 @@ pub const EXPLICIT_TOL: f64 = 1e-9;
 /// (strict: a floor holds at every pose to the last bit, as the reports state it).
 pub const BLACK_BOX_TOL: f64 = 0.0;
 
-/// One design in the history.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+/// One design in the history (`Default`: an empty, infeasible record, for fixtures).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Record {
     pub id: usize,
     pub solver: String,

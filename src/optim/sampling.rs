@@ -63,12 +63,7 @@ mod tests {
             mass: 0.0,
             feasible,
             per_pose: vec![f],
-            error: None,
-            wall_s: 0.0,
-            second: vec![],
-            violation: None,
-            screened: false,
-            constraints: vec![],
+            ..Default::default()
         };
         let us = vec![
             vec![0.0, 0.0],

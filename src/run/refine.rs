@@ -353,12 +353,7 @@ mod tests {
             feasible: true,
             per_pose,
             x,
-            error: None,
-            wall_s: 0.0,
-            second: vec![],
-            violation: None,
-            screened: false,
-            constraints: vec![],
+            ..Default::default()
         }
     }
 
