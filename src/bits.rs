@@ -1,6 +1,8 @@
 //! Maps keyed by exact bit patterns (a design's variables, a boundary parameter): a
-//! multiply-rotate mix of each 64-bit word (as rustc's FxHash) is all such keys need;
-//! SipHash's resistance to chosen keys buys nothing here and cost a third of a memo's answer.
+//! multiply-rotate mix of each 64-bit word (as rustc's FxHash) and a final avalanche
+//! (splitmix64's), so that every bit of a key reaches the bucket index (the rim parameters,
+//! integers over 120 2^m, differ mostly in their high bits); SipHash's resistance to chosen
+//! keys buys nothing here and cost a third of a memo's answer.
 
 use std::collections::HashMap;
 
@@ -10,8 +12,11 @@ pub struct BitsHasher(u64);
 
 impl std::hash::Hasher for BitsHasher {
     fn finish(&self) -> u64 {
-        // (the product's high bits folded into the low ones, which pick the bucket)
-        self.0 ^ (self.0 >> 32)
+        // every bit into the low ones, which pick the bucket (splitmix64's finaliser)
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
     }
     fn write(&mut self, bytes: &[u8]) {
         for c in bytes.chunks(8) {
@@ -30,3 +35,40 @@ impl std::hash::Hasher for BitsHasher {
 
 /// A map keyed by bit patterns.
 pub type BitsMap<K, V> = HashMap<K, V, std::hash::BuildHasherDefault<BitsHasher>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::hash::{BuildHasher, BuildHasherDefault};
+
+    /// Rim parameters k / (120 2^m), as the clearance search polls them, spread over the
+    /// buckets of a 2048-bucket table about as random hashes would (n keys in b buckets at
+    /// random fill b (1 - exp(-n / b)) of them on average, a handful at most in one): every
+    /// bit of a key counts.
+    #[test]
+    fn boundary_parameters_spread_over_the_buckets() {
+        let b = BuildHasherDefault::<BitsHasher>::default();
+        let mut keys = Vec::new();
+        for m in 0..13u32 {
+            for k in 0..120u64 {
+                let t = k as f64 / (120.0 * f64::from(1u32 << m)) + 0.25;
+                keys.push(t.to_bits());
+            }
+        }
+        keys.sort_unstable();
+        keys.dedup();
+        let n = keys.len();
+        assert!(n > 500, "{n} distinct keys");
+        let mut count = vec![0usize; 2048];
+        for k in &keys {
+            count[(b.hash_one(k) as usize) & 2047] += 1;
+        }
+        let used = count.iter().filter(|&&c| c > 0).count();
+        let most = *count.iter().max().unwrap();
+        let expected = 2048.0 * (1.0 - (-(n as f64) / 2048.0).exp());
+        assert!(
+            used as f64 > 0.9 * expected && most <= 8,
+            "{n} keys: {used} buckets used (random: {expected:.0}), {most} at most in one"
+        );
+    }
+}

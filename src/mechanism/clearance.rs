@@ -108,7 +108,8 @@ pub struct SweepTraces {
 #[derive(Clone, Debug, Default)]
 struct RimTurns(crate::bits::BitsMap<u64, [f64; 4]>);
 
-/// Boundary parameters whose rotations are kept (about 0.2 MB).
+/// Boundary parameters whose rotations are kept (about 0.3 MB full, with the keys and the
+/// table's spare capacity).
 const RIM_TURNS: usize = 4096;
 
 impl RimTurns {
