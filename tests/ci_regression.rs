@@ -6,7 +6,7 @@
 mod common;
 use common::{kedopt, tmp};
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Tolerance of the gate: the run is deterministic, so only round-off may differ.
 const RTOL: &str = "1e-6";
@@ -260,17 +260,24 @@ fn compliant_model_optimum_matches_its_baseline_and_a_stiffer_joint_fails() {
     );
 }
 
+/// The CI baseline with `maximise` set as given, written as the results.json of a fresh
+/// directory `name`; the directory and the edited results.
+fn ci_baseline_as(maximise: &str, name: &str) -> (PathBuf, serde_json::Value) {
+    let text = std::fs::read_to_string("tests/baselines/ci.json").unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["maximise"] = serde_json::json!(maximise);
+    let dir = tmp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("results.json"), serde_json::to_string(&v).unwrap()).unwrap();
+    (dir, v)
+}
+
 /// `kedopt check` does not compare a stiffness optimum (`maximise = "stiffness"`, K in N/um)
 /// with a frequency baseline (F in Hz), even when told to compare other studies: the numbers
 /// are not of one quantity.
 #[test]
 fn check_refuses_a_stiffness_run_against_a_frequency_baseline() {
-    let text = std::fs::read_to_string("tests/baselines/ci.json").unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["maximise"] = serde_json::json!("stiffness");
-    let dir = tmp("ci-as-stiffness");
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("results.json"), serde_json::to_string(&v).unwrap()).unwrap();
+    let (dir, _) = ci_baseline_as("stiffness", "ci-as-stiffness");
     let (code, err) = check_other_study(&dir, "tests/baselines/ci.json");
     assert_ne!(code, Some(0), "{err}");
     assert!(err.contains("maximise different quantities"), "{err}");
@@ -280,16 +287,11 @@ fn check_refuses_a_stiffness_run_against_a_frequency_baseline() {
 /// same relative one); a frequency baseline's names F.
 #[test]
 fn check_legend_names_the_baselines_objective() {
-    let text = std::fs::read_to_string("tests/baselines/ci.json").unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     for (maximise, want, not) in [
         ("stiffness", "\n  K     ", "\n  F     "),
         ("f1", "\n  F     ", "\n  K     "),
     ] {
-        v["maximise"] = serde_json::json!(maximise);
-        let dir = tmp(&format!("ci-legend-{maximise}"));
-        std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(dir.join("results.json"), serde_json::to_string(&v).unwrap()).unwrap();
+        let (dir, v) = ci_baseline_as(maximise, &format!("ci-legend-{maximise}"));
         let base = dir.join("baseline.json");
         std::fs::write(&base, serde_json::to_string(&v).unwrap()).unwrap();
         let (code, err) = check(&dir, base.to_str().unwrap());

@@ -31,6 +31,12 @@ The tolerances, each with its reason, are stored in the baseline (`check_toleran
 every results.json carries); a baseline written before has none and gets the same built-in
 rules. --rtol overrides the F, mass and design tolerances.";
 
+/// A results.json of a study that maximised the stiffness at the tool: its objective is K
+/// [N/um] where others have F [Hz].
+fn maximises_stiffness(v: &Value) -> bool {
+    v["maximise"] == "stiffness"
+}
+
 /// The optimum of a results.json: (F, mass, design). A Pareto result gives its chosen point.
 pub fn optimum(v: &Value) -> Option<(f64, f64, Vec<(String, f64)>)> {
     let (f, m, d) = match v.get("kind")?.as_str()? {
@@ -161,8 +167,7 @@ pub fn compare(run: &Value, base: &Value, tol: &CheckTolerances) -> Result<Vec<R
             ok: d <= t.value,
         }
     };
-    // a study that maximised the stiffness at the tool has K [N/um] where others have F
-    let stiff = |v: &Value| v["maximise"] == "stiffness";
+    let stiff = maximises_stiffness;
     if stiff(run) != stiff(base) {
         return Err(
             "the run and the baseline maximise different quantities (`[optimise] maximise`)".into(),
@@ -377,11 +382,7 @@ pub fn check(
         }
     }
     // (a stiffness baseline's objective is K [N/um], compared by the same relative rule)
-    let objective = if base["maximise"] == "stiffness" {
-        "K"
-    } else {
-        "F"
-    };
+    let objective = if maximises_stiffness(&base) { "K" } else { "F" };
     eprintln!(
         "tolerances ({}):\n  {objective}     {:e} of the baseline value: {}\n  mass  {:e} of the baseline value: {}\n  design values  {:e} of the variable's range: {}\n  evaluations  {} (absolute): {}\n  status  equal",
         if stored { "stored in the baseline" } else { "built-in: the baseline stores none" },

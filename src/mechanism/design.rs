@@ -46,27 +46,32 @@ pub struct Drives {
     pub bearing_moment_nm_per_rad: Option<f64>,
 }
 
-impl Drives {
-    /// The study keys with their values, in the documented order.
-    pub fn keys(&self) -> [(&'static str, Option<f64>); 2] {
-        [
-            ("drives.torsion_nm_per_rad", self.torsion_nm_per_rad),
-            (
-                "drives.bearing_moment_nm_per_rad",
-                self.bearing_moment_nm_per_rad,
-            ),
-        ]
-    }
+/// `keys` and `key_mut` of a table of optional stiffnesses (`[drives]`, `[joints]`) from one
+/// list of its fields, so that the two cannot disagree.
+macro_rules! stiffness_table_keys {
+    ($ty:ident, $table:literal, [$($field:ident),+ $(,)?]) => {
+        impl $ty {
+            /// The study keys with their values, in the documented order.
+            pub fn keys(&self) -> [(&'static str, Option<f64>); [$(stringify!($field)),+].len()] {
+                [$((concat!($table, ".", stringify!($field)), self.$field)),+]
+            }
 
-    /// The value of a study key of [`Drives::keys`], mutable.
-    pub fn key_mut(&mut self, key: &str) -> Option<&mut Option<f64>> {
-        Some(match key {
-            "drives.torsion_nm_per_rad" => &mut self.torsion_nm_per_rad,
-            "drives.bearing_moment_nm_per_rad" => &mut self.bearing_moment_nm_per_rad,
-            _ => return None,
-        })
-    }
+            /// The value of a study key of `keys`, mutable.
+            pub fn key_mut(&mut self, key: &str) -> Option<&mut Option<f64>> {
+                $(if key == concat!($table, ".", stringify!($field)) {
+                    return Some(&mut self.$field);
+                })+
+                None
+            }
+        }
+    };
 }
+
+stiffness_table_keys!(
+    Drives,
+    "drives",
+    [torsion_nm_per_rad, bearing_moment_nm_per_rad]
+);
 
 /// The joints as they are built (issue 23; docs/model.md Sect. 4, "Joints"), the study's
 /// `[joints]`: each key the stiffness of one joint kind in directions the ideal joint holds
@@ -92,39 +97,17 @@ pub struct Joints {
     pub platform_moment_nm_per_rad: Option<f64>,
 }
 
-impl Joints {
-    /// The study keys with their values, in the documented order.
-    pub fn keys(&self) -> [(&'static str, Option<f64>); 5] {
-        [
-            (
-                "joints.revolute_moment_nm_per_rad",
-                self.revolute_moment_nm_per_rad,
-            ),
-            (
-                "joints.revolute_radial_n_per_m",
-                self.revolute_radial_n_per_m,
-            ),
-            ("joints.revolute_axial_n_per_m", self.revolute_axial_n_per_m),
-            ("joints.spherical_n_per_m", self.spherical_n_per_m),
-            (
-                "joints.platform_moment_nm_per_rad",
-                self.platform_moment_nm_per_rad,
-            ),
-        ]
-    }
-
-    /// The value of a study key of [`Joints::keys`], mutable.
-    pub fn key_mut(&mut self, key: &str) -> Option<&mut Option<f64>> {
-        Some(match key {
-            "joints.revolute_moment_nm_per_rad" => &mut self.revolute_moment_nm_per_rad,
-            "joints.revolute_radial_n_per_m" => &mut self.revolute_radial_n_per_m,
-            "joints.revolute_axial_n_per_m" => &mut self.revolute_axial_n_per_m,
-            "joints.spherical_n_per_m" => &mut self.spherical_n_per_m,
-            "joints.platform_moment_nm_per_rad" => &mut self.platform_moment_nm_per_rad,
-            _ => return None,
-        })
-    }
-}
+stiffness_table_keys!(
+    Joints,
+    "joints",
+    [
+        revolute_moment_nm_per_rad,
+        revolute_radial_n_per_m,
+        revolute_axial_n_per_m,
+        spherical_n_per_m,
+        platform_moment_nm_per_rad,
+    ]
+);
 
 /// Everything that defines one machine (all lengths in m).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -622,6 +605,42 @@ impl Design {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every key `keys` names, with the study's spelling, reaches its own field through
+    /// `key_mut` (each field set to a distinct value); other keys reach none.
+    #[test]
+    fn support_table_keys_reach_their_fields() {
+        let mut d = Drives {
+            torsion_nm_per_rad: Some(1.0),
+            bearing_moment_nm_per_rad: Some(2.0),
+        };
+        let names: Vec<&str> = d.keys().iter().map(|k| k.0).collect();
+        assert_eq!(
+            names,
+            [
+                "drives.torsion_nm_per_rad",
+                "drives.bearing_moment_nm_per_rad"
+            ]
+        );
+        for (k, v) in d.keys() {
+            assert_eq!(*d.key_mut(k).unwrap(), v);
+        }
+        assert!(d.key_mut("joints.spherical_n_per_m").is_none());
+        let mut j = Joints {
+            revolute_moment_nm_per_rad: Some(1.0),
+            revolute_radial_n_per_m: Some(2.0),
+            revolute_axial_n_per_m: Some(3.0),
+            spherical_n_per_m: Some(4.0),
+            platform_moment_nm_per_rad: Some(5.0),
+        };
+        assert_eq!(j.keys().len(), 5);
+        for (n, (k, v)) in j.keys().into_iter().enumerate() {
+            assert_eq!(v, Some(n as f64 + 1.0), "{k} out of the documented order");
+            assert_eq!(*j.key_mut(k).unwrap(), v);
+            assert!(k.starts_with("joints."));
+        }
+        assert!(j.key_mut("joints.nothing").is_none());
+    }
 
     /// Self-consistency: every study key resolves to its own field, distinct from the others,
     /// and setting through the field is setting through the key; a slip in a key is refused.
