@@ -8,6 +8,7 @@ use super::stiffness::{ToolLoad, ToolStiffness};
 use super::{init_threads, AnalysisError};
 use crate::exec::Executor;
 use crate::kinematics::Pose;
+use crate::linalg::lanes::LANES;
 use crate::mechanism::{Design, ModelSpec};
 
 /// Poses per warm-start chain in [`workspace_frequencies`]: chains are fixed by the pose
@@ -67,31 +68,44 @@ pub fn workspace_frequencies_and_stiffness_on(
     init_threads();
     design.check_geometry()?;
     let model = model.into();
-    let chain = WARM_CHAIN;
-    let work: Vec<&[Pose]> = poses.chunks(chain).collect();
-    let mut run = exec.design(work.len());
+    // cold poses in batches, as `lanes_on`, each batch's static solves after its frequencies
+    let singles: Vec<&[Pose]> = poses.chunks(1).collect();
+    let order = costly_first(&singles);
+    let batches: Vec<&[usize]> = order.chunks(LANES).collect();
+    let mut run = exec.design(batches.len());
     let fast = FastModel::for_modes(design, model, nev)?;
     run.ready();
     let fast = &fast;
-    let chains = run.map(&costly_first(&work), |s: &mut Option<PoseSession>, i| {
+    let items: Vec<usize> = (0..batches.len()).collect();
+    let out = run.map(&items, |s: &mut Option<PoseSession>, b| {
         let s = s.get_or_insert_with(|| fast.session());
-        s.reset();
-        let f = work[i]
-            .iter()
-            .map(|&p| s.frequencies(p, nev, chain > 1))
-            .collect::<Result<Vec<_>, _>>()?;
-        let k = work[i]
+        let ps: Vec<Pose> = batches[b].iter().map(|&i| poses[i]).collect();
+        let f = s.frequencies_batch(&ps, nev)?;
+        let k = ps
             .iter()
             .map(|&p| s.stiffness(p, load).map(|t| t.k_n_per_um.lateral_min))
             .collect::<Result<Vec<_>, _>>()?;
         Ok::<_, AnalysisError>((f, k))
     });
-    let chains: Vec<(Vec<Vec<f64>>, Vec<f64>)> = chains.into_iter().collect::<Result<_, _>>()?;
-    let mut f = Vec::with_capacity(poses.len());
-    let mut k = Vec::with_capacity(poses.len());
-    for (cf, ck) in chains {
-        f.extend(cf);
-        k.extend(ck);
+    let mut f = vec![Vec::new(); poses.len()];
+    let mut k = vec![0.0; poses.len()];
+    for (b, res) in batches.iter().zip(out) {
+        let (bf, bk) = match res {
+            Ok(v) => v,
+            Err(e) => {
+                // the error the pose-by-pose loop meets first (the batch's, should it find none)
+                let mut s = fast.session();
+                for &p in poses {
+                    s.frequencies(p, nev, false)?;
+                    s.stiffness(p, load)?;
+                }
+                return Err(e);
+            }
+        };
+        for ((&i, fi), ki) in b.iter().zip(bf).zip(bk) {
+            f[i] = fi;
+            k[i] = ki;
+        }
     }
     Ok((f, k))
 }
@@ -129,6 +143,9 @@ fn chains_on<'m>(
     chain: usize,
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
     let chain = chain.max(1);
+    if chain == 1 {
+        return lanes_on(exec, setup, poses, nev);
+    }
     let work: Vec<&[Pose]> = poses.chunks(chain).collect();
     let mut run = exec.design(work.len());
     let model = setup()?;
@@ -144,6 +161,46 @@ fn chains_on<'m>(
     });
     let chains: Vec<Vec<Vec<f64>>> = chains.into_iter().collect::<Result<_, _>>()?;
     Ok(chains.into_iter().flatten().collect())
+}
+
+/// Cold poses (no warm start) in batches of [`LANES`] ([`PoseSession::frequencies_batch`]):
+/// the poses in the threads' order ([`costly_first`], so the poses whose home-pose shift
+/// fails share batches and step their shifts together), cut into batches, results in pose
+/// order; the bits are those of one pose at a time. A batch with an error: the poses one by
+/// one in pose order, so that the error is the one the per-pose loop meets first.
+fn lanes_on<'m>(
+    exec: &Executor,
+    setup: impl FnOnce() -> Result<Model<'m>, AnalysisError>,
+    poses: &[Pose],
+    nev: usize,
+) -> Result<Vec<Vec<f64>>, AnalysisError> {
+    let singles: Vec<&[Pose]> = poses.chunks(1).collect();
+    let order = costly_first(&singles);
+    let batches: Vec<&[usize]> = order.chunks(LANES).collect();
+    let mut run = exec.design(batches.len());
+    let model = setup()?;
+    run.ready();
+    let model: &FastModel = &model;
+    let items: Vec<usize> = (0..batches.len()).collect();
+    let out = run.map(&items, |s: &mut Option<PoseSession>, b| {
+        let s = s.get_or_insert_with(|| model.session());
+        let ps: Vec<Pose> = batches[b].iter().map(|&i| poses[i]).collect();
+        s.frequencies_batch(&ps, nev)
+    });
+    let mut f = vec![Vec::new(); poses.len()];
+    for (b, res) in batches.iter().zip(out) {
+        let Ok(v) = res else {
+            let mut s = model.session();
+            return poses
+                .iter()
+                .map(|&p| s.frequencies(p, nev, false))
+                .collect();
+        };
+        for (&i, fi) in b.iter().zip(v) {
+            f[i] = fi;
+        }
+    }
+    Ok(f)
 }
 
 /// The static response at the tool at every pose, in pose order, run by `exec` (each pose on

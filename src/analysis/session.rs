@@ -9,9 +9,10 @@ use super::stiffness::{ToolLoad, ToolStiffness};
 use super::AnalysisError;
 use crate::fe::plan::{AssemblyPlan, PlanWorkspace, Remap};
 use crate::kinematics::Pose;
+use crate::linalg::lanes::LANES;
 use crate::linalg::SymSparse;
 use crate::mechanism::{build, Design, ModelSpec};
-use crate::modal::{hz, FastEigen, FastOptions, FastSolver, Shift, SolveMode, Symbolic};
+use crate::modal::{hz, FastEigen, FastOptions, FastSolver, LaneShift, Shift, SolveMode, Symbolic};
 
 /// Per-design data of the fast path, computed once and shared (read-only) by all poses and
 /// threads: the assembly plan (structure of T, scatter maps, local element matrices) and the
@@ -175,8 +176,15 @@ impl FastModel {
             prev: FastEigen::empty(),
             have_prev: false,
             rhs: Vec::new(),
+            lane_out: std::array::from_fn(|_| FastEigen::empty()),
         }
     }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Lanes batched, left to the unshifted solve, left to the scalar solve (this thread).
+    static LANE_PATHS: std::cell::RefCell<[usize; 3]> = const { std::cell::RefCell::new([0; 3]) };
 }
 
 thread_local! {
@@ -209,6 +217,8 @@ pub struct PoseSession<'a> {
     have_prev: bool,
     /// Load columns of the static solve at the tool (made on first use).
     rhs: Vec<f64>,
+    /// The values of a batch's lanes ([`PoseSession::frequencies_batch`]).
+    lane_out: [FastEigen; LANES],
 }
 
 impl PoseSession<'_> {
@@ -359,6 +369,115 @@ impl PoseSession<'_> {
         )
     }
 
+    /// [`PoseSession::frequencies`] (cold start) at each of `poses`, in order, with the same
+    /// bits: the poses are assembled one by one and solved [`LANES`] at a time by the
+    /// batched shifted solve ([`FastSolver::solve_shifted_lanes`]), each lane through the
+    /// shift policy's steps as the scalar solve takes them; a lane the shifts do not solve
+    /// gets the unshifted solve on its own, a lane the batch cannot follow the whole scalar
+    /// solve, and a batch with any error is solved pose by pose (which meets the error where
+    /// the scalar loop does).
+    pub fn frequencies_batch(
+        &mut self,
+        poses: &[Pose],
+        nev: usize,
+    ) -> Result<Vec<Vec<f64>>, AnalysisError> {
+        let mut all = Vec::with_capacity(poses.len());
+        for chunk in poses.chunks(LANES) {
+            match self.lanes_chunk(chunk, nev) {
+                Some(v) => all.extend(v),
+                None => {
+                    for &p in chunk {
+                        all.push(self.frequencies(p, nev, false)?);
+                    }
+                }
+            }
+        }
+        Ok(all)
+    }
+
+    /// One batch of [`PoseSession::frequencies_batch`]; `None`: solve it pose by pose.
+    fn lanes_chunk(&mut self, chunk: &[Pose], nev: usize) -> Option<Vec<Vec<f64>>> {
+        let first = ShiftSteps::new(&self.model.home, nev);
+        if chunk.len() < 2 || chunk.len() > LANES || first.shift().is_none() {
+            return None;
+        }
+        self.reset();
+        let mechs = chunk
+            .iter()
+            .map(|&p| build(&self.model.design, p, self.model.model))
+            .collect::<Result<Vec<_>, _>>()
+            .ok()?;
+        // spare lanes work on a copy of a real pose (no garbage, no slow arithmetic)
+        let frames: [&crate::fe::Frame; LANES] =
+            std::array::from_fn(|l| &mechs[l.min(chunk.len() - 1)].frame);
+        let (kb, mb) = self.solver.lane_buffers(nev);
+        let whole = self
+            .model
+            .plan
+            .assemble_remapped_lanes(frames, &mut self.ws, kb, mb, &self.model.remap)
+            .ok()?;
+        if !whole {
+            // a frame the plan's local matrices do not fit: pose by pose
+            for (l, f) in frames.iter().enumerate() {
+                self.assemble_prepared(f, nev).ok()?;
+                self.solver.stash_lane(l);
+            }
+        }
+        let k = chunk.len();
+        let mut steps = vec![first; k];
+        let mut vals: Vec<Option<Vec<f64>>> = vec![None; k];
+        // lanes left to the unshifted solve (shifts exhausted) or the whole scalar solve
+        let mut plain = vec![false; k];
+        let mut scalar = vec![false; k];
+        loop {
+            let sigma: [Option<f64>; LANES] = std::array::from_fn(|l| {
+                (l < k && vals[l].is_none() && !plain[l] && !scalar[l])
+                    .then(|| steps[l].shift())
+                    .flatten()
+            });
+            if sigma.iter().all(Option::is_none) {
+                break;
+            }
+            let res = self
+                .solver
+                .solve_shifted_lanes(nev, sigma, &mut self.lane_out)
+                .ok()?;
+            for l in 0..k {
+                match res[l] {
+                    LaneShift::Idle => {}
+                    LaneShift::Done(Shift::Solved) => {
+                        vals[l] = Some(self.lane_out[l].values.iter().map(|&v| hz(v)).collect())
+                    }
+                    LaneShift::Done(declined) => {
+                        steps[l].declined(declined);
+                        plain[l] = steps[l].shift().is_none();
+                    }
+                    LaneShift::Scalar => scalar[l] = true,
+                }
+            }
+        }
+        #[cfg(test)]
+        LANE_PATHS.with(|c| {
+            let mut c = c.borrow_mut();
+            c[0] += chunk.len();
+            c[1] += plain.iter().filter(|&&v| v).count();
+            c[2] += scalar.iter().filter(|&&v| v).count();
+        });
+        for l in 0..k {
+            if plain[l] {
+                self.solver.reset_history();
+                self.solver.restore_lane(l, nev);
+                self.solver
+                    .solve_prepared_into(nev, SolveMode::Values, &mut self.out)
+                    .ok()?;
+                vals[l] = Some(self.out.values.iter().map(|&v| hz(v)).collect());
+            } else if scalar[l] {
+                vals[l] = Some(self.frequencies(chunk[l], nev, false).ok()?);
+            }
+        }
+        vals.into_iter().collect()
+    }
+
     /// Lowest `nev` frequencies [Hz] at one pose.
     pub fn frequencies(
         &mut self,
@@ -386,6 +505,93 @@ impl PoseSession<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Self-consistency (the batch is the one-by-one solve reordered, not a new method): the
+    /// batched poses have the bits of the poses solved one by one, for the paper's design and
+    /// grid, Timoshenko beams, mesh 2, compliant joints and drives, a held-out design, nev 1
+    /// to 6 (6: no shift, the batch declines), poses up to 1.2 rad (where the home-pose shift
+    /// fails and the lanes step their shifts, some to the unshifted solve), and batches of
+    /// one to four poses.
+    #[test]
+    fn batched_poses_have_the_bits_of_one_by_one() {
+        use crate::kinematics::Workspace;
+        use crate::mechanism::{Drives, Joints, ModelSpec};
+        let grid: Vec<Pose> = Workspace::default_cone()
+            .samples()
+            .unwrap()
+            .iter()
+            .map(|s| s.pose)
+            .collect();
+        let wide: Vec<Pose> = (0..40)
+            .map(|i| {
+                let a = i as f64 * 0.61;
+                let r = 0.05 + 1.15 * (i as f64 / 39.0);
+                Pose::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let compliant = Design {
+            joints: Some(Joints {
+                revolute_moment_nm_per_rad: Some(1.0e5),
+                revolute_radial_n_per_m: Some(2.0e8),
+                revolute_axial_n_per_m: Some(1.0e8),
+                spherical_n_per_m: Some(5.0e8),
+                platform_moment_nm_per_rad: Some(2.0e5),
+            }),
+            drives: Some(Drives {
+                torsion_nm_per_rad: Some(3.0e5),
+                bearing_moment_nm_per_rad: Some(1.0e6),
+            }),
+            ..Design::default()
+        };
+        let mut held_out = Design::default();
+        held_out.r1 *= 1.1;
+        held_out.l_ab *= 0.9;
+        let cases: Vec<(Design, ModelSpec, &[Pose])> = vec![
+            (Design::default(), ModelSpec::euler_bernoulli(1), &grid),
+            (Design::default(), ModelSpec::euler_bernoulli(1), &wide),
+            (Design::default(), ModelSpec::timoshenko(1), &grid),
+            (
+                Design::default(),
+                ModelSpec::euler_bernoulli(2),
+                &grid[..13],
+            ),
+            (compliant, ModelSpec::euler_bernoulli(1), &wide),
+            (held_out, ModelSpec::timoshenko(1), &wide),
+        ];
+        LANE_PATHS.with(|c| *c.borrow_mut() = [0; 3]);
+        for (d, spec, poses) in &cases {
+            for nev in [1, 2, 4, 6] {
+                let model = FastModel::for_modes(d, *spec, nev).unwrap();
+                let mut s = model.session();
+                let one: Vec<Vec<u64>> = poses
+                    .iter()
+                    .map(|&p| {
+                        let f = s.frequencies(p, nev, false).unwrap();
+                        f.iter().map(|v| v.to_bits()).collect()
+                    })
+                    .collect();
+                // every batch size, and the poses cut so that batches of 1 to 4 occur
+                for cut in [poses.len(), 3, 2, 1] {
+                    let mut got = Vec::new();
+                    for c in poses.chunks(cut) {
+                        got.extend(s.frequencies_batch(c, nev).unwrap());
+                    }
+                    let got: Vec<Vec<u64>> = got
+                        .iter()
+                        .map(|f| f.iter().map(|v| v.to_bits()).collect())
+                        .collect();
+                    assert_eq!(got, one, "{spec:?} nev {nev} batches of {cut}");
+                }
+            }
+        }
+        let [batched, plain, scalar] = LANE_PATHS.with(|c| *c.borrow());
+        eprintln!("lanes: {batched} batched, {plain} unshifted, {scalar} scalar");
+        // the paths the batch takes besides the plain lanes were taken
+        assert!(
+            batched > 1000 && plain > 0,
+            "{batched} batched, {plain} unshifted"
+        );
+    }
 
     /// A session on buffers left by a bigger solve (a thread's spare) gives the bits of one on
     /// a fresh thread, nev 1 and 4.

@@ -147,6 +147,8 @@ fn shared_structure(frame: &Frame) -> Result<Arc<Structure>, FeError> {
     Ok(s)
 }
 
+mod lanes;
+
 /// Reusable buffers of [`AssemblyPlan::assemble_into`].
 #[derive(Clone, Debug, Default)]
 pub struct PlanWorkspace {
@@ -155,6 +157,24 @@ pub struct PlanWorkspace {
     te: Vec<f64>,
     at: Vec<f64>,
     out: Vec<f64>,
+    /// Of [`AssemblyPlan::assemble_remapped_lanes`] (made on first use).
+    lanes: lanes::LaneAssembly,
+}
+
+impl PlanWorkspace {
+    /// Sized for `st` (a thread's spare workspace may come from another structure).
+    fn ensure(&mut self, st: &Structure) {
+        if self.t.len() != st.t_col.len()
+            || self.coef.len() != st.ncoef
+            || self.out.len() != st.max_nc * st.max_nc
+        {
+            self.t = vec![0.0; st.t_col.len()];
+            self.coef = vec![0.0; st.ncoef];
+            self.te = vec![0.0; 12 * st.max_nc];
+            self.at = vec![0.0; 12 * st.max_nc];
+            self.out = vec![0.0; st.max_nc * st.max_nc];
+        }
+    }
 }
 
 /// Element scatter maps of one plan composed with target positions
@@ -610,17 +630,7 @@ impl AssemblyPlan {
         mv: &mut [f64],
         remap: Option<&Remap>,
     ) -> Result<(), FeError> {
-        // sized for this structure (a thread's spare workspace may come from another one)
-        if ws.t.len() != self.st.t_col.len()
-            || ws.coef.len() != self.st.ncoef
-            || ws.out.len() != self.st.max_nc * self.st.max_nc
-        {
-            ws.t = vec![0.0; self.st.t_col.len()];
-            ws.coef = vec![0.0; self.st.ncoef];
-            ws.te = vec![0.0; 12 * self.st.max_nc];
-            ws.at = vec![0.0; 12 * self.st.max_nc];
-            ws.out = vec![0.0; self.st.max_nc * self.st.max_nc];
-        }
+        ws.ensure(&self.st);
         self.fill_t(frame, ws)?;
         let t = &ws.t;
         kv.iter_mut().for_each(|v| *v = 0.0);

@@ -2,6 +2,7 @@
 //! and `modal` (which factors and solves): the sparse symmetric matrix, envelope storage and
 //! its factorizations, the RCM ordering, and the small dense eigen-solvers of Lanczos.
 
+pub mod lanes;
 pub mod ordering;
 pub mod skyline;
 pub mod small_eigen;

@@ -115,7 +115,7 @@ impl Envelope {
     }
 
     /// The row groups as `(first row, rows)`.
-    fn group_iter(&self) -> impl DoubleEndedIterator<Item = (usize, usize)> + '_ {
+    pub(crate) fn group_iter(&self) -> impl DoubleEndedIterator<Item = (usize, usize)> + '_ {
         self.groups.windows(2).map(|w| (w[0], w[1] - w[0]))
     }
     /// Number of stored entries.

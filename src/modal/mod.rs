@@ -13,7 +13,9 @@ pub mod fast;
 pub(crate) mod testgen;
 
 pub use dense::{dense_eigen, Eigen};
-pub use fast::{FastOptions, FastSolver, Shift, SolveMode, SolveStats, Symbolic, Workspace};
+pub use fast::{
+    FastOptions, FastSolver, LaneShift, Shift, SolveMode, SolveStats, Symbolic, Workspace,
+};
 
 use faer::Mat;
 

@@ -79,7 +79,7 @@ fn reorth_pass(
 /// M-norms) of what it left: the orthogonality lost in one classical pass is ~ eps times the
 /// ratio ||v|| / ||v'||, so below 100 one pass keeps the basis orthogonal to ~1e-13
 /// ("twice is enough" with a cheap Pythagorean test in place of an extra M-product).
-const REORTH_RATIO2: f64 = 1e4;
+pub(super) const REORTH_RATIO2: f64 = 1e4;
 
 /// `ws.w` = `ws.start` M-orthogonalised against the locked vectors and the first `j` Lanczos
 /// vectors, `ws.pw = M ws.w`; returns its squared M-norm.
@@ -275,7 +275,7 @@ pub(super) fn lanczos_round(
 /// pairs that are already close.
 /// `None` when the tridiagonal's eigenvalues could not be found (then `ws.td`, `ws.idx` hold
 /// nothing to judge).
-fn converged_values(
+pub(super) fn converged_values(
     ws: &mut Workspace,
     m: usize,
     want: usize,
@@ -327,7 +327,7 @@ fn converged_values(
 /// `converged_values` (it leaves the Ritz values in `ws.td`, their order in `ws.idx` and
 /// bottom components in `ws.zrow`). Pairs still far from converged are not judged: their
 /// Ritz values can be far below the eigenvalue they approach.
-fn beyond_rounding(ws: &Workspace, m: usize, want: usize, tol: f64) -> bool {
+pub(super) fn beyond_rounding(ws: &Workspace, m: usize, want: usize, tol: f64) -> bool {
     let sigma = ws.shift;
     let bl = ws.beta[m - 1];
     let tol_r = tol.max(VALUES_RES_FLOOR);

@@ -19,6 +19,7 @@
 //! What a solve returns is the [`SolveMode`] it is given (or, for the shifted solve, its own
 //! method): the solver keeps no mode between calls.
 
+mod batch;
 mod lanczos;
 mod pairs;
 mod shifted;
@@ -29,6 +30,7 @@ mod symbolic;
 mod tests;
 mod workspace;
 
+pub use batch::LaneShift;
 pub use shifted::{Shift, SHIFT_EXTRA};
 pub use symbolic::Symbolic;
 pub use workspace::Workspace;

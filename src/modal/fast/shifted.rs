@@ -14,12 +14,12 @@ pub const SHIFT_EXTRA: usize = 2;
 
 /// Smallest pivot `|D_i| / |a_ii|` the shifted LDLt (no pivoting) may have: a shift this close
 /// to singular is refused rather than trusted.
-const SHIFT_PIVOT_RTOL: f64 = 1e-8;
+pub(super) const SHIFT_PIVOT_RTOL: f64 = 1e-8;
 
 /// Largest growth `max_i (L |D| L^T)_ii / |a_ii|` of the shifted LDLt that is trusted: its
 /// backward error is then within a hundred times that of a Cholesky factorization (a shift
 /// 1e-7 from an eigenvalue, growth far above this, cost 1e-9 of accuracy in a test).
-const SHIFT_GROWTH: f64 = 100.0;
+pub(super) const SHIFT_GROWTH: f64 = 100.0;
 
 /// How a shifted solve ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

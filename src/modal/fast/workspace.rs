@@ -59,6 +59,8 @@ pub struct Workspace {
     /// Operator of the Lanczos run: 0 for `K^-1 M` (Cholesky in `lenv`), `sigma > 0` for
     /// `-(K - sigma M)^-1 M` (LDLt in `lenv`, negated pivot inverses in `dinv`).
     pub(super) shift: f64,
+    /// The batched shifted solve's buffers ([`super::batch`]; allocated on first use).
+    pub(super) lanes: super::batch::LaneBuffers,
 }
 
 impl Workspace {
