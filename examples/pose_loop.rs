@@ -21,7 +21,12 @@ fn main() {
         let t = |p: &kedopt::kinematics::Pose| p.theta1 * p.theta1 + p.theta2 * p.theta2;
         poses.sort_by(|a, b| t(b).total_cmp(&t(a)));
     }
-    let model = FastModel::for_modes(&d, 1, nev).unwrap();
+    let spec = if std::env::var_os("TIMOSHENKO").is_some() {
+        kedopt::mechanism::ModelSpec::timoshenko(1)
+    } else {
+        kedopt::mechanism::ModelSpec::euler_bernoulli(1)
+    };
+    let model = FastModel::for_modes(&d, spec, nev).unwrap();
     let mut s = model.session();
     let one: Vec<Vec<f64>> = poses
         .iter()

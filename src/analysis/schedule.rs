@@ -69,9 +69,8 @@ pub fn workspace_frequencies_and_stiffness_on(
     design.check_geometry()?;
     let model = model.into();
     // cold poses in batches, as `lanes_on`, each batch's static solves after its frequencies
-    let singles: Vec<&[Pose]> = poses.chunks(1).collect();
-    let order = costly_first(&singles);
-    let batches: Vec<&[usize]> = order.chunks(LANES).collect();
+    let order = sweep_order(poses);
+    let batches = batches(&order);
     let mut run = exec.design(batches.len());
     let fast = FastModel::for_modes(design, model, nev)?;
     run.ready();
@@ -174,9 +173,8 @@ fn lanes_on<'m>(
     poses: &[Pose],
     nev: usize,
 ) -> Result<Vec<Vec<f64>>, AnalysisError> {
-    let singles: Vec<&[Pose]> = poses.chunks(1).collect();
-    let order = costly_first(&singles);
-    let batches: Vec<&[usize]> = order.chunks(LANES).collect();
+    let order = sweep_order(poses);
+    let batches = batches(&order);
     let mut run = exec.design(batches.len());
     let model = setup()?;
     run.ready();
@@ -219,6 +217,21 @@ pub fn model_stiffness_on(
         s.stiffness(work[i][0], load)
     });
     out.into_iter().collect()
+}
+
+/// The poses in the order a design's sweep solves them ([`costly_first`]: largest tilt
+/// first, ties in pose order), as indices into `poses`; cut into [`LANES`] they are the
+/// sweep's batches (for `kedopt bench`).
+pub fn sweep_order(poses: &[Pose]) -> Vec<usize> {
+    let singles: Vec<&[Pose]> = poses.chunks(1).collect();
+    costly_first(&singles)
+}
+
+/// The sweep's batches: [`LANES`] poses each in the threads' order. (The last 5 poses in
+/// batches of 2, 2 and 1, so that the threads' last items are short, ran 3 % slower on two
+/// threads: a batch of two costs nearly what one of four does.)
+pub fn batches(order: &[usize]) -> Vec<&[usize]> {
+    order.chunks(LANES).collect()
 }
 
 /// A model built for the design or one the caller prepared.

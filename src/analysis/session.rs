@@ -183,8 +183,9 @@ impl FastModel {
 
 #[cfg(test)]
 thread_local! {
-    /// Lanes batched, left to the unshifted solve, left to the scalar solve (this thread).
-    static LANE_PATHS: std::cell::RefCell<[usize; 3]> = const { std::cell::RefCell::new([0; 3]) };
+    /// Lanes batched, left to the unshifted solve, left to the scalar solve, finished alone on
+    /// the scalar shifted solve (this thread).
+    static LANE_PATHS: std::cell::RefCell<[usize; 4]> = const { std::cell::RefCell::new([0; 4]) };
 }
 
 thread_local! {
@@ -435,7 +436,34 @@ impl PoseSession<'_> {
                     .then(|| steps[l].shift())
                     .flatten()
             });
-            if sigma.iter().all(Option::is_none) {
+            let active = sigma.iter().filter(|s| s.is_some()).count();
+            if active == 0 {
+                break;
+            }
+            if active == 1 {
+                // a lane round costs about 2.3 scalar solves whatever the lanes it carries:
+                // a lone lane (one whose shift was declined) finishes on the scalar solve,
+                // which its lane solve replicates op for op (the same bits)
+                let l = sigma.iter().position(Option::is_some)?;
+                self.solver.restore_lane(l, nev);
+                while let Some(s) = steps[l].shift() {
+                    // after a declined shift, as `solve_values`
+                    self.solver.reset_history();
+                    match self
+                        .solver
+                        .solve_shifted_prepared(nev, s, &mut self.out)
+                        .ok()?
+                    {
+                        Shift::Solved => {
+                            vals[l] = Some(self.out.values.iter().map(|&v| hz(v)).collect());
+                            break;
+                        }
+                        declined => steps[l].declined(declined),
+                    }
+                }
+                plain[l] = vals[l].is_none();
+                #[cfg(test)]
+                LANE_PATHS.with(|c| c.borrow_mut()[3] += 1);
                 break;
             }
             let res = self
@@ -558,7 +586,7 @@ mod tests {
             (compliant, ModelSpec::euler_bernoulli(1), &wide),
             (held_out, ModelSpec::timoshenko(1), &wide),
         ];
-        LANE_PATHS.with(|c| *c.borrow_mut() = [0; 3]);
+        LANE_PATHS.with(|c| *c.borrow_mut() = [0; 4]);
         for (d, spec, poses) in &cases {
             for nev in [1, 2, 4, 6] {
                 let model = FastModel::for_modes(d, *spec, nev).unwrap();
@@ -584,12 +612,14 @@ mod tests {
                 }
             }
         }
-        let [batched, plain, scalar] = LANE_PATHS.with(|c| *c.borrow());
-        eprintln!("lanes: {batched} batched, {plain} unshifted, {scalar} scalar");
+        let [batched, plain, scalar, alone] = LANE_PATHS.with(|c| *c.borrow());
+        eprintln!(
+            "lanes: {batched} batched, {plain} unshifted, {scalar} scalar, {alone} finished alone"
+        );
         // the paths the batch takes besides the plain lanes were taken
         assert!(
-            batched > 1000 && plain > 0,
-            "{batched} batched, {plain} unshifted"
+            batched > 1000 && plain > 0 && alone > 0,
+            "{batched} batched, {plain} unshifted, {alone} finished alone"
         );
     }
 

@@ -69,6 +69,38 @@ fn fast_sweeps_us(
     Ok((median(&mut t), quiet))
 }
 
+/// Microseconds per pose of a design's sweep, one thread, `reps` times each way, interleaved
+/// sweep by sweep so that both see the same machine: one pose at a time (as
+/// [`fast_sweeps_us`]) and four poses to the lanes in the sweep's order
+/// ([`crate::analysis::PoseSession::frequencies_batch`], as every design evaluation runs
+/// them): `(median one at a time, median in lanes, median of the per-rep ratios)`.
+fn lanes_sweeps_us(
+    model: &FastModel,
+    poses: &[Pose],
+    nev: usize,
+    reps: usize,
+) -> Result<(f64, f64, f64), CliError> {
+    let order = crate::analysis::schedule::sweep_order(poses);
+    let sorted: Vec<Pose> = order.iter().map(|&i| poses[i]).collect();
+    let mut s = model.session();
+    let (mut one, mut lanes, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let per_pose = |t: Instant| t.elapsed().as_secs_f64() * 1e6 / poses.len().max(1) as f64;
+    for _ in 0..reps {
+        let t = Instant::now();
+        for &p in &sorted {
+            std::hint::black_box(s.frequencies(p, nev, false).map_err(rt)?);
+        }
+        let a = per_pose(t);
+        let t = Instant::now();
+        std::hint::black_box(s.frequencies_batch(&sorted, nev).map_err(rt)?);
+        let b = per_pose(t);
+        one.push(a);
+        lanes.push(b);
+        ratio.push(b / a);
+    }
+    Ok((median(&mut one), median(&mut lanes), median(&mut ratio)))
+}
+
 /// Median microseconds per pose of the frequency solve alone, of the same solve with the
 /// static response at the tool, and of the static response alone (frame, assembly, one
 /// Cholesky of K), one thread, `nev` modes: the three are timed interleaved pose by pose, so
@@ -242,6 +274,30 @@ pub fn bench(
     const REPS_GRID: usize = 42;
     let (us_fast, us_quiet) = fast_sweeps_us(&model, &poses, nev, REPS_POSE)?;
     let us_fast1 = fast_us_per_pose(&model, &poses, 1, REPS_POSE)?;
+    // issue 22: a design's poses four at a time, against one at a time; nev 1 on the
+    // optimiser's model (nev + 1 home values), Timoshenko beams on the same grid
+    let lanes4 = lanes_sweeps_us(&model, &poses, nev, 2 * REPS_POSE)?;
+    let model1 = FastModel::for_modes(study.design(), spec, 1).map_err(rt)?;
+    let lanes1 = lanes_sweeps_us(&model1, &poses, 1, 2 * REPS_POSE)?;
+    let lanes_timo = {
+        let mt = FastModel::new(study.design(), ModelSpec::timoshenko(spec.mesh)).map_err(rt)?;
+        let me =
+            FastModel::new(study.design(), ModelSpec::euler_bernoulli(spec.mesh)).map_err(rt)?;
+        // interleaved: Euler-Bernoulli, then Timoshenko, per rep
+        let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..REPS_POSE {
+            let (_, x, _) = lanes_sweeps_us(&me, &poses, nev, 1)?;
+            let (_, y, _) = lanes_sweeps_us(&mt, &poses, nev, 1)?;
+            a.push(x);
+            b.push(y);
+            r.push(y / x);
+        }
+        (median(&mut a), median(&mut b), median(&mut r))
+    };
+    eprintln!(
+        "per pose in a design's sweep, four at a time: nev {nev} {:.1} us (one at a time {:.1} us, ratio {:.3}); nev 1 {:.1} us ({:.1}, {:.3}); Timoshenko {:.1} us against Euler-Bernoulli {:.1} us ({:.3})",
+        lanes4.1, lanes4.0, lanes4.2, lanes1.1, lanes1.0, lanes1.2, lanes_timo.1, lanes_timo.0, lanes_timo.2
+    );
     let us_dense = dense_us_per_pose(study, spec, &poses, nev, 3)?;
     let phases = fast_phases_us(&model, &poses, nev, REPS_POSE / 2)?;
     let load = study.tool_load();
@@ -335,6 +391,7 @@ pub fn bench(
             _ => 2,
         };
         let us = fast_us_per_pose(&md, &poses, nev, reps)?;
+        let (_, ul, _) = lanes_sweeps_us(&md, &poses, nev, reps)?;
         let dreps_poses = if m >= 4 {
             &poses[..5.min(poses.len())]
         } else {
@@ -342,10 +399,10 @@ pub fn bench(
         };
         let ud = dense_us_per_pose(study, ms, dreps_poses, nev, 1)?;
         eprintln!(
-            "mesh {m}: n = {}, fast {us:.1} us, dense {ud:.1} us",
+            "mesh {m}: n = {}, fast {us:.1} us (four at a time {ul:.1} us), dense {ud:.1} us",
             md.n()
         );
-        mesh_rows.push((m, md.n(), us, ud));
+        mesh_rows.push((m, md.n(), us, ud, ul));
     }
     // Grid scaling.
     let mut grid_rows = Vec::new();
@@ -381,6 +438,7 @@ pub fn bench(
     let (n1, u1) = (mesh_rows[0].1 as f64, mesh_rows[0].2);
     let (n8, u8) = (mesh_rows[3].1 as f64, mesh_rows[3].2);
     let mesh_exponent = (u8 / u1).ln() / (n8 / n1).ln();
+    let mesh_exponent_lanes = (mesh_rows[3].4 / mesh_rows[0].4).ln() / (n8 / n1).ln();
     // Growth exponent of the time per design in the pose count, from the default grid (9) to
     // the finest (17); the smallest grid is left out, its time is mostly the per-design setup.
     let (p9, t9) = (grid_rows[1].1 as f64, grid_rows[1].2);
@@ -391,6 +449,16 @@ pub fn bench(
             "one pose <= 50 us (1 thread, nev 4)",
             us_fast <= 50.0,
             format!("{us_fast:.1} us"),
+        ),
+        (
+            "one pose of a design's sweep <= 25 us (issue 22; 1 thread, nev 4, four poses to the lanes)",
+            lanes4.1 <= 25.0,
+            format!("{:.1} us", lanes4.1),
+        ),
+        (
+            "Timoshenko at the cost of Euler-Bernoulli (sweep in lanes, ratio <= 1.1)",
+            lanes_timo.2 <= 1.1,
+            format!("{:.3}x", lanes_timo.2),
         ),
         (
             "fast = dense to 1e-9 relative",
@@ -422,6 +490,11 @@ pub fn bench(
             mesh_exponent <= 1.3,
             format!("t ~ n^{mesh_exponent:.2}"),
         ),
+        (
+            "close to linear in coordinates, four poses to the lanes (exponent <= 1.3)",
+            mesh_exponent_lanes <= 1.3,
+            format!("t ~ n^{mesh_exponent_lanes:.2}"),
+        ),
     ];
     let mut targets = targets;
     if let Some(sj) = &solver_j {
@@ -451,6 +524,11 @@ pub fn bench(
         "us_per_pose_quiet": us_quiet,
         "us_per_pose_nev1": us_fast1,
         "us_per_pose_dense": us_dense,
+        "lanes": {
+            "nev": {"us_per_pose": lanes4.1, "us_per_pose_one_at_a_time": lanes4.0, "ratio": lanes4.2},
+            "nev1": {"us_per_pose": lanes1.1, "us_per_pose_one_at_a_time": lanes1.0, "ratio": lanes1.2},
+            "timoshenko": {"us_per_pose": lanes_timo.1, "us_per_pose_euler_bernoulli": lanes_timo.0, "ratio": lanes_timo.2},
+        },
         "us_per_pose_phases": {"frame": phases[0], "assembly": phases[1], "solve": phases[2]},
         "stiffness": {
             "tool_offset_m": load.offset_m,
@@ -467,8 +545,9 @@ pub fn bench(
         "max_rel_eigenvalue_diff": max_rel,
         "clearance": {"test_ms": clear_test_ms, "table_ms": clear_table_ms, "test_designs_worth": clear_test_ms / t2n1},
         "certify": {"ms": cert_ms, "pose_solves": cert_solves, "designs_worth": cert_designs, "share_of_run": cert_share, "run_evaluations": CERT_RUN_EVALUATIONS},
-        "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3})).collect::<Vec<_>>(),
+        "mesh_scaling": mesh_rows.iter().map(|r| json!({"mesh": r.0, "n": r.1, "us_per_pose": r.2, "us_per_pose_dense": r.3, "us_per_pose_lanes": r.4})).collect::<Vec<_>>(),
         "mesh_exponent": mesh_exponent,
+        "mesh_exponent_lanes": mesh_exponent_lanes,
         "grid_scaling": grid_rows.iter().map(|r| json!({"grid": r.0, "poses": r.1, "ms_per_design_threads_1": r.2, "ms_per_design_threads_2": r.3, "two_thread_runs_without_speedup": r.4})).collect::<Vec<_>>(),
         "targets": targets.iter().map(|t| json!({"target": t.0, "met": t.1, "value": t.2})).collect::<Vec<_>>(),
         "machine": {"nproc": nproc, "cpu": cpu, "pinned_threads_2": exec.pins(2)},
@@ -511,7 +590,12 @@ fn f(v: &Value) -> f64 {
 fn table(j: &Value, targets: &[(&str, bool, String)]) -> String {
     let mut s = String::new();
     s += &format!(
-        "per pose (1 thread, n = {}, nev 4): fast {:.1} us (quietest quarter {:.1} us), dense {:.1} us ({:.0}x); nev 1: {:.1} us\n",
+        "per pose of a design's sweep, four to the lanes (1 thread): nev 4 {:.1} us, nev 1 {:.1} us\n",
+        f(&j["lanes"]["nev"]["us_per_pose"]),
+        f(&j["lanes"]["nev1"]["us_per_pose"]),
+    );
+    s += &format!(
+        "per pose alone (1 thread, n = {}, nev 4): fast {:.1} us (quietest quarter {:.1} us), dense {:.1} us ({:.0}x); nev 1: {:.1} us\n",
         j["n"],
         f(&j["us_per_pose"]),
         f(&j["us_per_pose_quiet"]),
@@ -578,17 +662,38 @@ fn markdown(
         j["nev"]
     );
     s += "## Headline\n\n| quantity | fast path | dense oracle |\n|---|---:|---:|\n";
+    let ln = &j["lanes"];
+    if ln.is_object() {
+        s += &format!(
+            "| one pose of a design's sweep, four poses to the lanes (as every design evaluation runs them), 1 thread, nev 4 [us] (one at a time in the same sweeps: {:.1} us, ratio {:.3}) | {:.1} | |\n",
+            f(&ln["nev"]["us_per_pose_one_at_a_time"]),
+            f(&ln["nev"]["ratio"]),
+            f(&ln["nev"]["us_per_pose"]),
+        );
+        s += &format!(
+            "| the same, nev 1 (the optimiser's f1) [us] (one at a time: {:.1} us, ratio {:.3}) | {:.1} | |\n",
+            f(&ln["nev1"]["us_per_pose_one_at_a_time"]),
+            f(&ln["nev1"]["ratio"]),
+            f(&ln["nev1"]["us_per_pose"]),
+        );
+        s += &format!(
+            "| the same with Timoshenko beams, nev 4 [us] (Euler-Bernoulli in the same sweeps: {:.1} us, ratio {:.3}) | {:.1} | |\n",
+            f(&ln["timoshenko"]["us_per_pose_euler_bernoulli"]),
+            f(&ln["timoshenko"]["ratio"]),
+            f(&ln["timoshenko"]["us_per_pose"]),
+        );
+    }
     s += &format!(
-        "| one pose, 1 thread, nev 4 [us] | {:.1} | {:.1} |\n",
+        "| one pose alone, 1 thread, nev 4 [us] | {:.1} | {:.1} |\n",
         f(&j["us_per_pose"]),
         f(&j["us_per_pose_dense"])
     );
     s += &format!(
-        "| one pose, 1 thread, nev 4, quietest quarter of the sweeps (25th percentile of per-sweep medians) [us] | {:.1} | |\n",
+        "| one pose alone, 1 thread, nev 4, quietest quarter of the sweeps (25th percentile of per-sweep medians) [us] | {:.1} | |\n",
         f(&j["us_per_pose_quiet"])
     );
     s += &format!(
-        "| one pose, 1 thread, nev 1 [us] | {:.1} | |\n",
+        "| one pose alone, 1 thread, nev 1 [us] | {:.1} | |\n",
         f(&j["us_per_pose_nev1"])
     );
     let st = &j["stiffness"];
@@ -676,18 +781,20 @@ fn markdown(
     if let Some(sv) = j.get("solver").filter(|v| !v.is_null()) {
         s += &solver_markdown(sv);
     }
-    s += "## Scaling with the mesh (elements per segment)\n\n| mesh | coordinates | fast [us/pose] | dense [us/pose] |\n|---:|---:|---:|---:|\n";
+    s += "## Scaling with the mesh (elements per segment)\n\n| mesh | coordinates | fast, four poses to the lanes [us/pose] | fast, one pose at a time [us/pose] | dense [us/pose] |\n|---:|---:|---:|---:|---:|\n";
     for r in j["mesh_scaling"].as_array().unwrap() {
         s += &format!(
-            "| {} | {} | {:.1} | {:.1} |\n",
+            "| {} | {} | {:.1} | {:.1} | {:.1} |\n",
             r["mesh"],
             r["n"],
+            f(&r["us_per_pose_lanes"]),
             f(&r["us_per_pose"]),
             f(&r["us_per_pose_dense"])
         );
     }
     s += &format!(
-        "\nFitted exponent of the fast path between mesh 1 and 8: t ~ n^{:.2}.\n\n",
+        "\nFitted exponent of the fast path between mesh 1 and 8: t ~ n^{:.2} in lanes, n^{:.2} one at a time.\n\n",
+        f(&j["mesh_exponent_lanes"]),
         f(&j["mesh_exponent"])
     );
     s += "## Scaling with the workspace grid\n\n| grid | poses | 1 thread [ms/design] | 2 threads [ms/design] | 1 thread [us/pose] | 2-thread runs without speedup |\n|---:|---:|---:|---:|---:|---:|\n";
@@ -725,6 +832,13 @@ fn markdown(
            as the last fallback), cold start, one thread; median over {} sweeps of all \
            workspace poses. Dense oracle: build + triplet assembly + dense Cholesky / \
            self-adjoint eigen (`pose_modes`), median over 3 sweeps.\n\
+         - One pose of a design's sweep (issue 22): the same solves with the poses in the \
+           sweep's order (largest tilt first) four at a time, as every design evaluation runs \
+           them (`PoseSession::frequencies_batch`: each pose's frame and geometry by itself, \
+           the element-matrix arithmetic, the LDLt, the Lanczos vectors of the four poses on \
+           one 4-wide AVX2 instruction each, each pose's tests by the scalar code; the same \
+           bits as one at a time): sweep time / poses, {} sweeps, each right after a sweep \
+           one pose at a time on the same session (the ratio is the median of these pairs).\n\
          - One design: `workspace_frequencies_on` with the commands' tuned executor (spinning \
            helpers), as the optimiser evaluates a design: the \
            model (local element matrices, M check, the home-pose shift solve; the assembly \
@@ -743,6 +857,7 @@ fn markdown(
         j["machine"]["nproc"],
         j["machine"]["cpu"].as_str().unwrap_or(""),
         reps_pose,
+        2 * reps_pose,
         if j["machine"]["pinned_threads_2"].as_bool() == Some(true) {
             "pinned one to each CPU"
         } else {

@@ -1,0 +1,52 @@
+//! EB vs Timoshenko sweep, one pose at a time, interleaved.
+use kedopt::analysis::FastModel;
+use kedopt::kinematics::Workspace;
+use kedopt::mechanism::{Design, ModelSpec};
+use std::time::Instant;
+fn main() {
+    let reps: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(300);
+    let lanes = std::env::args().nth(2).is_some();
+    let d = Design::default();
+    let poses: Vec<_> = Workspace::default_cone()
+        .samples()
+        .unwrap()
+        .iter()
+        .map(|s| s.pose)
+        .collect();
+    let me = FastModel::for_modes(&d, ModelSpec::euler_bernoulli(1), 4).unwrap();
+    let mt = FastModel::for_modes(&d, ModelSpec::timoshenko(1), 4).unwrap();
+    let (mut se, mut st) = (me.session(), mt.session());
+    let mut r = Vec::new();
+    let mut acc = 0.0;
+    for _ in 0..reps {
+        let t = Instant::now();
+        if lanes {
+            acc += se.frequencies_batch(&poses, 4).unwrap()[0][0];
+        } else {
+            for &p in &poses {
+                acc += se.frequencies(p, 4, false).unwrap()[0];
+            }
+        }
+        let a = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if lanes {
+            acc += st.frequencies_batch(&poses, 4).unwrap()[0][0];
+        } else {
+            for &p in &poses {
+                acc += st.frequencies(p, 4, false).unwrap()[0];
+            }
+        }
+        let b = t.elapsed().as_secs_f64();
+        r.push(b / a);
+    }
+    r.sort_by(f64::total_cmp);
+    println!(
+        "timo/eb one-by-one ratio median {:.3} p25 {:.3} p75 {:.3} acc {acc}",
+        r[reps / 2],
+        r[reps / 4],
+        r[3 * reps / 4]
+    );
+}
