@@ -46,6 +46,20 @@ fn values_agree(fast: &[f64], dense: &[f64], nev: usize, tol: f64) -> Result<(),
     Ok(())
 }
 
+/// `tol`, or the rounding floor of the relative eigenvalue error where it is larger:
+/// `4 eps ||K|| / (lambda_1 ||M||)` (Frobenius norms). A backward-stable solver finds the
+/// eigenvalues of a pair within about `eps ||K||` and `eps ||M||` of (K, M), which moves
+/// lambda_1 by about `eps (||K|| / ||M|| + lambda_1)` relative to its own size (Golub and
+/// Van Loan, Matrix Computations, 4th ed., Sect. 8.7.1, the symmetric-definite pencil's
+/// perturbation bound); the oracle and the fast path each err by that much. On the
+/// mechanism it is about 1e-14; on some refined random frames (two elements a segment,
+/// stiff short members beside heavy nodes) it reaches 1.5e-9, and the two solvers were
+/// seen 1.3e-9 apart there (seed 229285, 18 segments, sub 2, nev 1).
+fn value_tol(k: &SymSparse, m: &SymSparse, lambda1: f64, tol: f64) -> f64 {
+    let (kd, md) = (k.to_dense(), m.to_dense());
+    tol.max(4.0 * f64::EPSILON * kd.norm_l2() / (lambda1.abs() * md.norm_l2()))
+}
+
 /// Full check of a fast solution against the dense oracle.
 fn check(k: &SymSparse, m: &SymSparse, f: &FastEigen, nev: usize, tol: f64) -> Result<(), String> {
     let nd = (nev + 1).min(k.n());
@@ -53,7 +67,8 @@ fn check(k: &SymSparse, m: &SymSparse, f: &FastEigen, nev: usize, tol: f64) -> R
     if f.values.len() != nev || f.vectors.ncols() != nev || f.vectors.nrows() != k.n() {
         return Err("bad shape".into());
     }
-    values_agree(&f.values, &d.values, nev, tol)?;
+    let vtol = value_tol(k, m, d.values[0], tol);
+    values_agree(&f.values, &d.values, nev, vtol)?;
     // M-orthonormality
     for a in 0..nev {
         for b in 0..=a {
@@ -551,7 +566,7 @@ fn check_values(
     if f.values.len() != nev || f.residuals.len() != nev {
         return Err("bad shape".into());
     }
-    values_agree(&f.values, &d.values, nev, tol)?;
+    values_agree(&f.values, &d.values, nev, value_tol(k, m, d.values[0], tol))?;
     Ok(())
 }
 
@@ -615,3 +630,4 @@ fn values_only_falls_back_on_exactly_repeated_pairs() {
         check_values(&k, &m, &f, nev, 1e-9).unwrap();
     }
 }
+

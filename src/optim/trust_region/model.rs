@@ -254,14 +254,32 @@ impl Kkt {
     /// `old[p]` (about this base) is the previous model, `None` for the minimum Frobenius
     /// norm model itself. Every returned model interpolates its pose's values.
     pub fn fit(&self, values: &[Vec<f64>], old: Option<&[Quadratic]>) -> Vec<Quadratic> {
-        let (n, m) = (self.n, self.m);
         let npose = values.first().map_or(0, |v| v.len());
-        let nn = n * n;
-        // vec(s_k s_k'), one row per point (the scaled displacements): the old models'
-        // curvature terms at the points and the corrections' Hessians are each one matrix
-        // product over all poses
-        let mut ss = DMatrix::<f64>::zeros(m, nn);
-        for k in 0..m {
+        let ss = self.outer_products();
+        // The poses' models are independent: two halves on two threads. A product's entry
+        // sums over the same inner index in the same order whatever the other dimension's
+        // extent (matrixmultiply blocks only the inner one by its own size), so the halves
+        // have the bits of one product over all poses (tested).
+        if npose >= FIT_SPLIT {
+            let mid = npose / 2;
+            let (mut a, b) = rayon::join(
+                || self.fit_poses(&ss, values, old, 0..mid),
+                || self.fit_poses(&ss, values, old, mid..npose),
+            );
+            a.extend(b);
+            a
+        } else {
+            self.fit_poses(&ss, values, old, 0..npose)
+        }
+    }
+
+    /// vec(s_k s_k'), one row per point (the scaled displacements): the old models'
+    /// curvature terms at the points and the corrections' Hessians are each one matrix
+    /// product with it over the poses.
+    fn outer_products(&self) -> DMatrix<f64> {
+        let n = self.n;
+        let mut ss = DMatrix::<f64>::zeros(self.m, n * n);
+        for k in 0..self.m {
             for i in 0..n {
                 let si = self.s[(k, i)];
                 for j in 0..n {
@@ -269,18 +287,33 @@ impl Kkt {
                 }
             }
         }
-        let mut rhs = DMatrix::<f64>::zeros(m, npose);
+        ss
+    }
+
+    /// [`Kkt::fit`] for the poses in `poses` (`ss`: [`Kkt::outer_products`]).
+    fn fit_poses(
+        &self,
+        ss: &DMatrix<f64>,
+        values: &[Vec<f64>],
+        old: Option<&[Quadratic]>,
+        poses: std::ops::Range<usize>,
+    ) -> Vec<Quadratic> {
+        let (n, m) = (self.n, self.m);
+        let nn = n * n;
+        let (p0, np) = (poses.start, poses.len());
+        let mut rhs = DMatrix::<f64>::zeros(m, np);
         for k in 0..m {
-            for p in 0..npose {
-                rhs[(k, p)] = values[k][p];
+            for p in 0..np {
+                rhs[(k, p)] = values[k][p0 + p];
             }
         }
+        let old = old.map(|o| &o[p0..p0 + np]);
         if let Some(o) = old {
             // q_old(d_k) = c + g'd_k + d_k' H d_k / 2 with d_k = scale s_k
             let sc = self.scale;
-            let mut g = DMatrix::<f64>::zeros(n, npose);
-            let mut h = DMatrix::<f64>::zeros(nn, npose);
-            for (p, q) in o.iter().enumerate().take(npose) {
+            let mut g = DMatrix::<f64>::zeros(n, np);
+            let mut h = DMatrix::<f64>::zeros(nn, np);
+            for (p, q) in o.iter().enumerate() {
                 for i in 0..n {
                     g[(i, p)] = q.g[i];
                 }
@@ -289,9 +322,9 @@ impl Kkt {
                 }
             }
             let lin = &self.s * g * sc;
-            let quad = &ss * h * (0.5 * sc * sc);
+            let quad = ss * h * (0.5 * sc * sc);
             for k in 0..m {
-                for p in 0..npose {
+                for p in 0..np {
                     rhs[(k, p)] -= o[p].c + lin[(k, p)] + quad[(k, p)];
                 }
             }
@@ -299,8 +332,8 @@ impl Kkt {
         let coef = self.winv.columns(0, m) * rhs;
         // H_p = S' diag(lambda_p) S / scale^2, all poses at once
         let lam = coef.rows(0, m).transpose() * (1.0 / (self.scale * self.scale));
-        let hs = lam * &ss;
-        (0..npose)
+        let hs = lam * ss;
+        (0..np)
             .map(|p| {
                 let mut q = Quadratic {
                     c: coef[(m, p)],
@@ -321,6 +354,9 @@ impl Kkt {
             .collect()
     }
 }
+
+/// Poses from which [`Kkt::fit`] splits its work over two threads.
+const FIT_SPLIT: usize = 32;
 
 #[cfg(test)]
 mod tests {
@@ -403,6 +439,43 @@ mod tests {
                 for i in 0..n {
                     assert!((fit[p].g[i] - truth[p].g[i]).abs() < 1e-7);
                 }
+            }
+        }
+    }
+
+    /// Self-consistency (the split is the one product cut in two, not a new method): a fit
+    /// of [`FIT_SPLIT`] poses or more, which runs in two halves on two threads, has the bits
+    /// of the same fit in one piece, from no model and from previous models, for even and
+    /// odd counts; n = 17 and 2n + 1 points as the optimise study fits them, 147 poses its
+    /// three models of 49 poses. (A single column is not the same product: nalgebra takes
+    /// another path for it, so the halves must stay wide.)
+    #[test]
+    fn split_fit_has_the_bits_of_the_whole_fit() {
+        let n = 17;
+        let m = 2 * n + 1;
+        let (base, pts) = random_points(n, m, 5);
+        let kkt = Kkt::new(&pts, &base).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let bits = |qs: &[Quadratic]| -> Vec<u64> {
+            qs.iter()
+                .flat_map(|q| std::iter::once(&q.c).chain(&q.g).chain(&q.h))
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        for npose in [FIT_SPLIT, 2 * FIT_SPLIT + 1, 147] {
+            let vals: Vec<Vec<f64>> = (0..m)
+                .map(|_| (0..npose).map(|_| rng.random::<f64>() * 100.0).collect())
+                .collect();
+            let olds: Vec<Quadratic> = (0..npose).map(|p| full_quadratic(n, p % 7)).collect();
+            for old in [None, Some(&olds[..])] {
+                let split = pool.install(|| kkt.fit(&vals, old));
+                let whole = kkt.fit_poses(&kkt.outer_products(), &vals, old, 0..npose);
+                assert_eq!(split.len(), npose);
+                assert_eq!(bits(&split), bits(&whole), "{npose} poses");
             }
         }
     }
