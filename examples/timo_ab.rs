@@ -1,4 +1,7 @@
-//! EB vs Timoshenko sweep, one pose at a time, interleaved.
+//! Profiling aid: Euler-Bernoulli against Timoshenko sweeps of the paper design over the default grid,
+//! interleaved, `cargo run --release --example timo_ab -- [pairs] [lanes]`: one pose at a time, or
+//! (any second argument) four to the lanes as a design evaluation runs them; prints the median
+//! ratio Timoshenko / Euler-Bernoulli of the pairs.
 use kedopt::analysis::FastModel;
 use kedopt::kinematics::Workspace;
 use kedopt::mechanism::{Design, ModelSpec};

@@ -630,4 +630,3 @@ fn values_only_falls_back_on_exactly_repeated_pairs() {
         check_values(&k, &m, &f, nev, 1e-9).unwrap();
     }
 }
-
