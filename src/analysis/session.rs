@@ -543,7 +543,7 @@ mod tests {
     #[test]
     fn batched_poses_have_the_bits_of_one_by_one() {
         use crate::kinematics::Workspace;
-        use crate::mechanism::{Drives, Joints, ModelSpec};
+        use crate::mechanism::ModelSpec;
         let grid: Vec<Pose> = Workspace::default_cone()
             .samples()
             .unwrap()
@@ -557,20 +557,7 @@ mod tests {
                 Pose::new(r * a.cos(), r * a.sin())
             })
             .collect();
-        let compliant = Design {
-            joints: Some(Joints {
-                revolute_moment_nm_per_rad: Some(1.0e5),
-                revolute_radial_n_per_m: Some(2.0e8),
-                revolute_axial_n_per_m: Some(1.0e8),
-                spherical_n_per_m: Some(5.0e8),
-                platform_moment_nm_per_rad: Some(2.0e5),
-            }),
-            drives: Some(Drives {
-                torsion_nm_per_rad: Some(3.0e5),
-                bearing_moment_nm_per_rad: Some(1.0e6),
-            }),
-            ..Design::default()
-        };
+        let compliant = crate::mechanism::design::compliant_test_design();
         let mut held_out = Design::default();
         held_out.r1 *= 1.1;
         held_out.l_ab *= 0.9;

@@ -9,7 +9,7 @@
 //! AVX2, [`Avx`] (one 256-bit register a value; made only where the CPU has it). Neither fuses
 //! a multiply and an add, so both give the scalar kernels' bits.
 
-use super::skyline::Envelope;
+use super::skyline::{group_rows, Envelope};
 
 /// Matrices per batch.
 pub const LANES: usize = 4;
@@ -317,15 +317,6 @@ pub fn ldlt_solve<S: Simd>(s: S, env: &Envelope, l: &[Lanes], dinv: &[Lanes], x:
 }
 
 #[inline(always)]
-fn group_rows<const R: usize>(env: &Envelope, r0: usize) -> ([usize; R], usize) {
-    let base = env.ptr[r0];
-    (
-        std::array::from_fn(|k| env.ptr[r0 + k] - base),
-        env.first[r0],
-    )
-}
-
-#[inline(always)]
 fn forward_group<S: Simd, const R: usize>(
     s: S,
     env: &Envelope,
@@ -450,23 +441,8 @@ mod tests {
     /// and splits at six rows) and `LANES` matrices on it: random entries, a diagonal that a
     /// random shift may make indefinite.
     fn lane_matrices(n: usize, seed: u64) -> (Envelope, Vec<Vec<f64>>) {
-        let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
-        let mut first = Vec::with_capacity(n);
-        while first.len() < n {
-            let i = first.len();
-            let run = 1 + (rnd() * 9.0) as usize;
-            let f = i.saturating_sub((rnd() * 20.0) as usize);
-            for _ in 0..run.min(n - i) {
-                first.push(f);
-            }
-        }
-        let env = Envelope::from_first(first);
+        let mut rnd = crate::linalg::skyline::test_envelopes::lcg(seed);
+        let env = crate::linalg::skyline::test_envelopes::node_like(n, &mut rnd);
         let mats = (0..LANES)
             .map(|_| {
                 let shift = 10.0 * rnd();

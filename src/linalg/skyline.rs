@@ -50,9 +50,10 @@ fn mdot<const R: usize>(rows: [&[f64]; R], v: &[f64]) -> [f64; R] {
     acc
 }
 
-/// Offsets of a group's rows from the first one's start, and the group's `first`.
+/// Offsets of a group's rows from the first one's start, and the group's `first` (the
+/// scalar kernels' and the lanes').
 #[inline(always)]
-fn group_rows<const R: usize>(env: &Envelope, r0: usize) -> ([usize; R], usize) {
+pub(super) fn group_rows<const R: usize>(env: &Envelope, r0: usize) -> ([usize; R], usize) {
     let base = env.ptr[r0];
     (
         std::array::from_fn(|k| env.ptr[r0 + k] - base),
@@ -393,6 +394,40 @@ fn symv_group<const R: usize>(env: &Envelope, r0: usize, a: &[f64], x: &[f64], y
     }
 }
 
+/// Test inputs shared by the envelope kernels' tests (here and in [`super::lanes`]).
+#[cfg(test)]
+pub(crate) mod test_envelopes {
+    use super::Envelope;
+
+    /// Uniform numbers in [0, 1) from a 64-bit LCG (Knuth's MMIX constants): reproducible
+    /// without a crate.
+    pub(crate) fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64) / ((1u64 << 53) as f64)
+        }
+    }
+
+    /// A node-like envelope of `n` rows: runs of 1 to 9 rows with the same `first` (so the
+    /// kernels' row groups come in every size and split at six rows), each reaching up to
+    /// 20 columns back.
+    pub(crate) fn node_like(n: usize, rnd: &mut impl FnMut() -> f64) -> Envelope {
+        let mut first = Vec::with_capacity(n);
+        while first.len() < n {
+            let i = first.len();
+            let run = 1 + (rnd() * 9.0) as usize;
+            let f = i.saturating_sub((rnd() * 20.0) as usize);
+            for _ in 0..run.min(n - i) {
+                first.push(f);
+            }
+        }
+        Envelope::from_first(first)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -461,23 +496,8 @@ mod tests {
     /// also split at [`GROUP`]), random entries, a random shift making some of them
     /// indefinite.
     fn blocky_env(n: usize, seed: u64) -> (Envelope, Vec<f64>, f64) {
-        let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64) / ((1u64 << 53) as f64)
-        };
-        let mut first = Vec::with_capacity(n);
-        while first.len() < n {
-            let i = first.len();
-            let run = 1 + (rnd() * 9.0) as usize;
-            let f = i.saturating_sub((rnd() * 20.0) as usize);
-            for _ in 0..run.min(n - i) {
-                first.push(f);
-            }
-        }
-        let env = Envelope::from_first(first);
+        let mut rnd = test_envelopes::lcg(seed);
+        let env = test_envelopes::node_like(n, &mut rnd);
         let mut a = vec![0.0; env.len()];
         for i in 0..n {
             for j in env.first[i]..i {

@@ -770,3 +770,23 @@ mod tests {
         assert!(d.set("nope", 1.0).is_err());
     }
 }
+
+/// Table 1 with every joint and drive compliant (a spring coordinate in every direction a
+/// key can make one), for the tests that must cover the spring paths of assembly and solve.
+#[cfg(test)]
+pub(crate) fn compliant_test_design() -> Design {
+    Design {
+        joints: Some(Joints {
+            revolute_moment_nm_per_rad: Some(1.0e5),
+            revolute_radial_n_per_m: Some(2.0e8),
+            revolute_axial_n_per_m: Some(1.0e8),
+            spherical_n_per_m: Some(5.0e8),
+            platform_moment_nm_per_rad: Some(2.0e5),
+        }),
+        drives: Some(Drives {
+            torsion_nm_per_rad: Some(3.0e5),
+            bearing_moment_nm_per_rad: Some(1.0e6),
+        }),
+        ..Design::default()
+    }
+}

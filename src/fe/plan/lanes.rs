@@ -292,7 +292,7 @@ fn scatter_upper<S: Simd>(s: S, nc: usize, out: &[Lanes], map: &[u32], vals: &mu
 mod tests {
     use super::*;
     use crate::kinematics::Pose;
-    use crate::mechanism::{build, Design, Drives, Joints, ModelSpec};
+    use crate::mechanism::{build, Design, ModelSpec};
 
     /// Self-consistency (a reordering of the scalar assembly's loops): every lane of the lane
     /// assembly has the bits of the scalar assembly of its frame, portable and AVX2, on the
@@ -300,20 +300,7 @@ mod tests {
     /// compliant joints and drives (spring coordinates), at poses up to 1.1 rad.
     #[test]
     fn every_lane_has_the_bits_of_the_scalar_assembly() {
-        let compliant = Design {
-            joints: Some(Joints {
-                revolute_moment_nm_per_rad: Some(1.0e5),
-                revolute_radial_n_per_m: Some(2.0e8),
-                revolute_axial_n_per_m: Some(1.0e8),
-                spherical_n_per_m: Some(5.0e8),
-                platform_moment_nm_per_rad: Some(2.0e5),
-            }),
-            drives: Some(Drives {
-                torsion_nm_per_rad: Some(3.0e5),
-                bearing_moment_nm_per_rad: Some(1.0e6),
-            }),
-            ..Design::default()
-        };
+        let compliant = crate::mechanism::design::compliant_test_design();
         let poses = [
             Pose::new(0.2, -0.15),
             Pose::HOME,

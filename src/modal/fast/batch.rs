@@ -12,7 +12,7 @@
 
 use super::super::{FastEigen, ModalError};
 use super::lanczos::{beyond_rounding, converged_values, write_values, REORTH_RATIO2};
-use super::shifted::{SHIFT_GROWTH, SHIFT_PIVOT_RTOL};
+use super::shifted::{values_below_shift, SHIFT_GROWTH, SHIFT_PIVOT_RTOL};
 use super::symbolic::Symbolic;
 use super::workspace::Workspace;
 use super::{FastSolver, Shift, SHIFT_EXTRA};
@@ -403,12 +403,7 @@ fn finish(
         return Shift::Refused;
     }
     write_values(ws, n, m, sigma, (want - nev..want).rev(), out);
-    if out
-        .values
-        .iter()
-        .any(|v| !v.is_finite() || !(*v > 0.0 && *v < sigma))
-        || out.values.windows(2).any(|w| w[1] < w[0])
-    {
+    if !values_below_shift(&out.values, sigma) {
         return Shift::Refused;
     }
     Shift::Solved

@@ -140,12 +140,7 @@ impl FastSolver {
         // the wanted theta are the want largest (ws.idx, descending); lambda ascends as
         // theta falls, so walk the lowest nev backwards
         write_values(ws, n, m, sigma, (want - nev..want).rev(), out);
-        if out
-            .values
-            .iter()
-            .any(|v| !v.is_finite() || !(*v > 0.0 && *v < sigma))
-            || out.values.windows(2).any(|w| w[1] < w[0])
-        {
+        if !values_below_shift(&out.values, sigma) {
             return Shift::Refused;
         }
         self.stats.values_only = true;
@@ -154,4 +149,13 @@ impl FastSolver {
         ws.hint = self.stats.lanczos_steps.max(1);
         Shift::Solved
     }
+}
+
+/// The shifted solve's values are usable: finite, positive, below the shift (the inertia
+/// counted them there) and ascending. The scalar and the batched solve apply the same test.
+pub(super) fn values_below_shift(values: &[f64], sigma: f64) -> bool {
+    !values
+        .iter()
+        .any(|v| !v.is_finite() || !(*v > 0.0 && *v < sigma))
+        && !values.windows(2).any(|w| w[1] < w[0])
 }
