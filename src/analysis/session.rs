@@ -311,17 +311,26 @@ impl PoseSession<'_> {
     fn solve_values(&mut self, nev: usize, mode: SolveMode) -> Result<(), AnalysisError> {
         // the shifts the policy gives, then the unshifted solve
         let mut shifts = ShiftSteps::new(&self.model.home, nev);
-        while let Some(s) = shifts.shift() {
+        if !self.step_shifts(&mut shifts, nev)? {
+            self.solver.solve_prepared_into(nev, mode, &mut self.out)?;
+        }
+        Ok(())
+    }
+
+    /// The shifted solves of `steps` from its current shift on the prepared K and M, each
+    /// declined one forgetting the solver's history; `true`: one solved (values in
+    /// `self.out`), `false`: the shifts ran out (the unshifted solve is the caller's).
+    fn step_shifts(&mut self, steps: &mut ShiftSteps, nev: usize) -> Result<bool, AnalysisError> {
+        while let Some(s) = steps.shift() {
             match self.solver.solve_shifted_prepared(nev, s, &mut self.out)? {
-                Shift::Solved => return Ok(()),
+                Shift::Solved => return Ok(true),
                 declined => {
                     self.solver.reset_history();
-                    shifts.declined(declined);
+                    steps.declined(declined);
                 }
             }
         }
-        self.solver.solve_prepared_into(nev, mode, &mut self.out)?;
-        Ok(())
+        Ok(false)
     }
 
     /// The static response at the tool at one pose ([`super::stiffness`]): the frame, the
@@ -446,22 +455,13 @@ impl PoseSession<'_> {
                 // which its lane solve replicates op for op (the same bits)
                 let l = sigma.iter().position(Option::is_some)?;
                 self.solver.restore_lane(l, nev);
-                while let Some(s) = steps[l].shift() {
-                    // after a declined shift, as `solve_values`
-                    self.solver.reset_history();
-                    match self
-                        .solver
-                        .solve_shifted_prepared(nev, s, &mut self.out)
-                        .ok()?
-                    {
-                        Shift::Solved => {
-                            vals[l] = Some(self.out.values.iter().map(|&v| hz(v)).collect());
-                            break;
-                        }
-                        declined => steps[l].declined(declined),
-                    }
+                // its shift was declined: the history forgotten, as `solve_values` does
+                self.solver.reset_history();
+                if self.step_shifts(&mut steps[l], nev).ok()? {
+                    vals[l] = Some(self.out.values.iter().map(|&v| hz(v)).collect());
+                } else {
+                    plain[l] = true;
                 }
-                plain[l] = vals[l].is_none();
                 #[cfg(test)]
                 LANE_PATHS.with(|c| c.borrow_mut()[3] += 1);
                 break;
