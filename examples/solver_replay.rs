@@ -3,6 +3,10 @@
 //! run, then its replays from the recorded history) and prints what it measured. Run it under
 //! `perf record` to see where the solver's time goes.
 
+// (the allocator the kedopt binary uses, so that the profile is the CLI's)
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let path = args
