@@ -19,9 +19,16 @@ impl std::hash::Hasher for BitsHasher {
         z ^ (z >> 31)
     }
     fn write(&mut self, bytes: &[u8]) {
-        for c in bytes.chunks(8) {
+        // (a key of u64 words arrives here as its bytes: whole words are read as such, the
+        // same words a byte-by-byte copy gives, without a copy call per word)
+        let mut words = bytes.chunks_exact(8);
+        for c in &mut words {
+            self.write_u64(u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        }
+        let rest = words.remainder();
+        if !rest.is_empty() {
             let mut w = [0u8; 8];
-            w[..c.len()].copy_from_slice(c);
+            w[..rest.len()].copy_from_slice(rest);
             self.write_u64(u64::from_le_bytes(w));
         }
     }
@@ -45,6 +52,31 @@ mod tests {
     /// buckets of a 2048-bucket table about as random hashes would (n keys in b buckets at
     /// random fill b (1 - exp(-n / b)) of them on average, a handful at most in one): every
     /// bit of a key counts.
+    /// Self-consistency: bytes hash as the words they make, little-endian, the last one
+    /// padded with zeros (what the byte-by-byte copy did before the whole-word path), for
+    /// every length up to three words and a bit.
+    #[test]
+    fn bytes_hash_as_their_padded_words() {
+        let bytes: Vec<u8> = (0u8..27)
+            .map(|b| b.wrapping_mul(37).wrapping_add(11))
+            .collect();
+        for n in 0..=bytes.len() {
+            let mut h = BitsHasher::default();
+            std::hash::Hasher::write(&mut h, &bytes[..n]);
+            let mut g = BitsHasher::default();
+            for c in bytes[..n].chunks(8) {
+                let mut w = [0u8; 8];
+                w[..c.len()].copy_from_slice(c);
+                std::hash::Hasher::write_u64(&mut g, u64::from_le_bytes(w));
+            }
+            assert_eq!(
+                std::hash::Hasher::finish(&h),
+                std::hash::Hasher::finish(&g),
+                "{n} bytes"
+            );
+        }
+    }
+
     #[test]
     fn boundary_parameters_spread_over_the_buckets() {
         let b = BuildHasherDefault::<BitsHasher>::default();

@@ -71,23 +71,25 @@ impl Obb {
     /// farther away than the largest vertex move. A signed distance (distance or minus
     /// penetration depth) changes by at most this when one box is replaced by the other.
     pub fn vertex_shift(&self, other: &Obb) -> f64 {
-        let (a, b) = (self.vertices(), other.vertices());
-        a.iter()
-            .zip(&b)
-            .map(|(p, q)| (p - q).norm())
-            .fold(0.0, f64::max)
+        vertex_shift_of(&self.vertices(), &other.vertices())
     }
 
-    fn vertices(&self) -> [Vector3<f64>; 8] {
-        let mut v = [Vector3::zeros(); 8];
-        for (k, p) in v.iter_mut().enumerate() {
-            let s = |b: usize| if k & (1 << b) != 0 { 1.0 } else { -1.0 };
-            *p = self.centre
-                + self.axes.column(0) * (s(0) * self.half[0])
-                + self.axes.column(1) * (s(1) * self.half[1])
-                + self.axes.column(2) * (s(2) * self.half[2]);
-        }
-        v
+    /// The eight vertices, vertex `k` at `centre + sum_i s_i half_i axis_i` with `s_i = +1`
+    /// where bit `i` of `k` is set, else -1, summed in the order of `i`.
+    pub fn vertices(&self) -> [Vector3<f64>; 8] {
+        // (`axis * (-h)` is `-(axis * h)` and `p + (-e)` is `p - e` exactly: the three half
+        // edges are scaled once and the vertices built by adding or subtracting them, the
+        // same numbers as summing `axis_i * (s_i * half_i)` vertex by vertex)
+        let e: [Vector3<f64>; 3] = std::array::from_fn(|i| self.axes.column(i) * self.half[i]);
+        let x = [self.centre - e[0], self.centre + e[0]];
+        let xy = [x[0] - e[1], x[1] - e[1], x[0] + e[1], x[1] + e[1]];
+        std::array::from_fn(|k| {
+            if k & 4 != 0 {
+                xy[k & 3] + e[2]
+            } else {
+                xy[k & 3] - e[2]
+            }
+        })
     }
 
     /// Distance from a point to the box (0 inside).
@@ -125,6 +127,18 @@ pub fn segment_distance(
 ) -> f64 {
     let (p, q) = segment_closest(p0, p1, q0, q1);
     (p - q).norm()
+}
+
+/// [`Obb::vertex_shift`] from the two boxes' [`Obb::vertices`] (a caller comparing one box
+/// with several keeps its vertices).
+pub fn vertex_shift_of(a: &[Vector3<f64>; 8], b: &[Vector3<f64>; 8]) -> f64 {
+    // (the largest square, then its root: the root is monotone and correctly rounded, so
+    // this is the largest of the eight norms bit for bit, at one root instead of eight)
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm_squared())
+        .fold(0.0, f64::max)
+        .sqrt()
 }
 
 /// The closest points of the segments p0-p1 and q0-q1 (Ericson, Sect. 5.1.9).
@@ -586,23 +600,28 @@ fn separated_distance(
     }
     let (in_a, in_b) = slab(d);
     // the edges with a point in their box's slab, with their midpoints and half lengths
+    // (on the stack: a box has twelve edges, and this runs in the sweeps' inner loop)
+    type Edge = (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64);
     let edges = |v: &[Vector3<f64>; 8], p: &[f64; 8], keep: &dyn Fn(f64) -> bool| {
-        let mut out = Vec::with_capacity(12);
+        let mut out = [(Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), 0.0); 12];
+        let mut n = 0;
         for k in 0..8usize {
             for bit in 0..3 {
                 let l = k | (1 << bit);
                 if k & (1 << bit) == 0 && (keep(p[k]) || keep(p[l])) {
                     let (p0, p1) = (v[k], v[l]);
-                    out.push((p0, p1, (p0 + p1) * 0.5, 0.5 * (p1 - p0).norm()));
+                    out[n] = (p0, p1, (p0 + p1) * 0.5, 0.5 * (p1 - p0).norm());
+                    n += 1;
                 }
             }
         }
-        out
+        (out, n)
     };
-    let ea = edges(&va, &pa, &|x| x >= in_a);
-    let eb = edges(&vb, &pb, &|x| x <= in_b);
-    for (p0, p1, pm, pr) in &ea {
-        for (q0, q1, qm, qr) in &eb {
+    let (ea, na) = edges(&va, &pa, &|x| x >= in_a);
+    let (eb, nb) = edges(&vb, &pb, &|x| x <= in_b);
+    let (ea, eb): (&[Edge], &[Edge]) = (&ea[..na], &eb[..nb]);
+    for (p0, p1, pm, pr) in ea {
+        for (q0, q1, qm, qr) in eb {
             // the segments' bounding spheres cannot beat the best so far: skip
             if (qm - pm).norm() - pr - qr >= d {
                 continue;
@@ -1003,6 +1022,37 @@ mod tests {
             apart > 150 && overlapping > 40,
             "{apart} apart, {overlapping} overlapping"
         );
+    }
+
+    /// Self-consistency: the vertices built from the scaled half edges are the corners
+    /// `centre + sum_i s_i half_i axis_i` summed vertex by vertex (the formula they replaced),
+    /// bit for bit, and the vertex shift is the largest of the corners' distances, bit for bit.
+    #[test]
+    fn vertices_are_the_corner_sums_bit_for_bit() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..200 {
+            let (a, b) = (random_box(&mut rng), random_box(&mut rng));
+            let corner = |o: &Obb, k: usize| {
+                let s = |i: usize| if k & (1 << i) != 0 { 1.0 } else { -1.0 };
+                o.centre
+                    + o.axes.column(0) * (s(0) * o.half[0])
+                    + o.axes.column(1) * (s(1) * o.half[1])
+                    + o.axes.column(2) * (s(2) * o.half[2])
+            };
+            let v = a.vertices();
+            for (k, p) in v.iter().enumerate() {
+                let q = corner(&a, k);
+                assert!(
+                    (0..3).all(|i| p[i].to_bits() == q[i].to_bits()),
+                    "vertex {k}"
+                );
+            }
+            let largest = (0..8)
+                .map(|k| (corner(&a, k) - corner(&b, k)).norm())
+                .fold(0.0, f64::max);
+            assert_eq!(a.vertex_shift(&b).to_bits(), largest.to_bits());
+        }
     }
 
     /// Replacing a box by another changes its signed distance to a third by at most their

@@ -19,6 +19,7 @@
 use crate::geometry::{signed_distance_below, Obb};
 use crate::kinematics::workspace::{Space, COMPASS_DIRS};
 use crate::kinematics::{Pose, Workspace};
+use nalgebra::Vector3;
 
 use super::solids::{orbit, rule_pairs, Solids};
 use super::Design;
@@ -98,7 +99,12 @@ pub struct SweepTraces {
     /// point), and the pose's trigonometry is most of a poll's cost. The same parameter gives
     /// the same rotations, bit for bit.
     rim: RimTurns,
+    /// The traced designs' members' vertices at home, found when a shift first needs them
+    /// ([`Solids::member_shift_of`]; dropped with the last trace of their design).
+    vertices: Vec<(Arc<Solids>, Box<TracedVertices>)>,
 }
+
+type TracedVertices = [Option<[Vector3<f64>; 8]>; 23];
 
 /// Rotations of A and B by boundary parameter (its bits), at most [`RIM_TURNS`] kept, each
 /// as the sines and cosines of theta1 and theta2 (32 bytes, where the two matrices take 144:
@@ -159,18 +165,11 @@ struct PairTrace {
 }
 
 /// A pair's bounds from earlier sweeps: a full sweep's and its own last one's, each with how
-/// much the pair can differ from it here.
+/// much the pair can differ from it here. Its lower bound of the pair's value at sweep point
+/// `k` is `full[k] - s`, or the larger of that and `own[k] - s_own`.
 struct Prior<'a> {
     full: (&'a [f64], f64),
     own: Option<(&'a [f64], f64)>,
-}
-
-impl Prior<'_> {
-    /// A lower bound of the pair's value at sweep point `k` here.
-    fn at(&self, k: usize) -> f64 {
-        let f = self.full.0[k] - self.full.1;
-        self.own.map_or(f, |(o, s)| f.max(o[k] - s))
-    }
 }
 
 impl PairTrace {
@@ -325,7 +324,15 @@ impl ClearanceSearch {
     /// others carry their sweep value (above `threshold` wherever the pose goes).
     pub fn search(&self, design: &Design, threshold: f64) -> Vec<PairMinimum> {
         let reps = self
-            .search_pairs(&Solids::new(design), threshold, &self.reps, 0.0, &[], None)
+            .search_pairs(
+                &Solids::new(design),
+                threshold,
+                &self.reps,
+                0.0,
+                &[],
+                None,
+                true,
+            )
             .minima;
         self.pairs
             .iter()
@@ -365,21 +372,38 @@ impl ClearanceSearch {
         let limit = self.limit(&solids, threshold);
         let nrep = self.reps.len();
         traces.pairs.resize(nrep, None);
-        // member shifts from each traced design (few distinct ones), computed when needed
-        let mut shifts: Vec<(*const Solids, [Option<f64>; 23])> = Vec::new();
+        // Member shifts from each traced design (few distinct ones), computed when needed
+        // from the members' vertices: this design's found once for all traces, the traced
+        // designs' kept from test to test while a trace holds them (most of a shift's cost).
+        let mut traced = std::mem::take(&mut traces.vertices);
+        traced.retain(|(s, _)| Arc::strong_count(s) > 1);
+        let mut mine: [Option<[Vector3<f64>; 8]>; 23] = [None; 23];
+        let mut shifts: Vec<(*const Solids, usize, [Option<f64>; 23])> = Vec::new();
         let mut shift = |t: &PairTrace, q: usize| -> f64 {
             let key = Arc::as_ptr(&t.solids);
-            let row = match shifts.iter().position(|(k, _)| *k == key) {
+            let row = match shifts.iter().position(|(k, ..)| *k == key) {
                 Some(r) => r,
                 None => {
-                    shifts.push((key, [None; 23]));
+                    let v = match traced.iter().position(|(s, _)| Arc::ptr_eq(s, &t.solids)) {
+                        Some(v) => v,
+                        None => {
+                            traced.push((Arc::clone(&t.solids), Box::new([None; 23])));
+                            traced.len() - 1
+                        }
+                    };
+                    shifts.push((key, v, [None; 23]));
                     shifts.len() - 1
                 }
             };
             let (i, j) = self.reps[q];
             let mut of = |m: usize| {
-                *shifts[row].1[m]
-                    .get_or_insert_with(|| t.solids.member_shift(&solids, m, self.tilt))
+                let (_, v, known) = &mut shifts[row];
+                *known[m].get_or_insert_with(|| {
+                    let theirs = *mine[m].get_or_insert_with(|| solids.vertices(m));
+                    let old = traced[*v].1[m].get_or_insert_with(|| t.solids.vertices(m));
+                    t.solids
+                        .member_shift_of(&solids, m, self.tilt, old, &theirs)
+                })
             };
             of(i) + of(j)
         };
@@ -413,6 +437,7 @@ impl ClearanceSearch {
                 open.push((q, own.map(|(_, s)| s)));
             }
         }
+        traces.vertices = traced;
         let full = chosen.is_none() || 3 * open.len() > nrep;
         let sweep = if full {
             let s = self.search_pairs(
@@ -422,6 +447,7 @@ impl ClearanceSearch {
                 TRACK_EXTRA,
                 &[],
                 Some(&mut traces.rim),
+                false,
             );
             let all: Vec<PairTrace> = (0..nrep)
                 .map(|q| PairTrace::new(&solids, &s.at[q * npts..(q + 1) * npts]))
@@ -455,6 +481,7 @@ impl ClearanceSearch {
                 0.0,
                 &prior,
                 Some(&mut traces.rim),
+                false,
             );
             for (k, &(q, _)) in open.iter().enumerate() {
                 traces.pairs[q] = Some(PairTrace::new(&solids, &sw.at[k * npts..(k + 1) * npts]));
@@ -505,7 +532,10 @@ impl ClearanceSearch {
     /// leaves the result as it is). Besides the minima it returns every point's lower bound
     /// per pair; with `track_extra > 0` these are the values themselves wherever they are
     /// below the refinement limit plus `track_extra` (a full sweep's, which closes far pairs
-    /// for the designs around).
+    /// for the designs around). A pair the sweep never finds below the limit gets its value
+    /// at one pose where `clear_values` (the report's table), else infinity (the exact test
+    /// keeps only the refined pairs).
+    #[allow(clippy::too_many_arguments)]
     fn search_pairs(
         &self,
         solids: &Solids,
@@ -514,6 +544,7 @@ impl ClearanceSearch {
         track_extra: f64,
         prior: &[Option<Prior>],
         mut rim: Option<&mut RimTurns>,
+        clear_values: bool,
     ) -> Sweep {
         let np = pairs.len();
         let mut best = vec![(f64::INFINITY, 0usize); np];
@@ -603,7 +634,11 @@ impl ClearanceSearch {
                 let (_, pose, _) = self.points[0];
                 out.push(PairMinimum {
                     pair: p,
-                    clearance: solids.pair_clearance(p, pose),
+                    clearance: if clear_values {
+                        solids.pair_clearance(p, pose)
+                    } else {
+                        f64::INFINITY
+                    },
                     pose,
                     refined: false,
                 });
@@ -678,19 +713,31 @@ impl ClearanceSearch {
     ) {
         let npts = self.points.len();
         let mut open: Vec<usize> = Vec::with_capacity(npts);
+        let mut bounds: Vec<f64> = Vec::with_capacity(npts);
         for (q, &(i, j)) in pairs.iter().enumerate() {
             let pr = prior[q]
                 .as_ref()
                 .expect("a sweep with priors has one for every pair");
             let row = &mut at[q * npts..(q + 1) * npts];
             open.clear();
-            // (the first least bound, as `min_by` finds it)
+            // The bounds ([`Prior`]), in loops without branches (this sweep's many pairs
+            // spend much of their time here), then the first least of them, as `min_by`
+            // finds it.
+            bounds.clear();
+            let (full, s) = pr.full;
+            match pr.own {
+                None => bounds.extend(full.iter().map(|f| f - s)),
+                Some((own, so)) => {
+                    bounds.extend(full.iter().zip(own).map(|(f, o)| (f - s).max(o - so)))
+                }
+            }
             let mut first = (0, f64::NAN);
-            for (k, v) in row.iter_mut().enumerate() {
-                let b = pr.at(k);
+            for (k, &b) in bounds.iter().enumerate() {
                 if k == 0 || b.total_cmp(&first.1).is_lt() {
                     first = (k, b);
                 }
+            }
+            for (k, (v, b)) in row.iter_mut().zip(&bounds).enumerate() {
                 *v = b - SHIFT_EPS;
                 if *v < limit {
                     open.push(k);

@@ -562,7 +562,8 @@ impl Design {
             }
         }
         for (i, g) in GROUPS.iter().enumerate() {
-            let r = self.rect(g).unwrap();
+            // (by index: the solver's feasibility screens check every point they consider)
+            let r = self.section(i as u8);
             if !(r.w > 0.0 && r.w.is_finite() && r.h > 0.0 && r.h.is_finite()) {
                 let w_bad = !(r.w > 0.0 && r.w.is_finite());
                 return Err((

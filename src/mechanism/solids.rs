@@ -321,7 +321,26 @@ impl Solids {
     /// link is shifted besides by `(R - I)` times its joint point's change, and
     /// `|(R - I) u| <= |angle| |u|`.
     pub fn member_shift(&self, other: &Solids, m: usize, tilt: [f64; 2]) -> f64 {
-        let shift = self.home[m].vertex_shift(&other.home[m]);
+        self.member_shift_of(other, m, tilt, &self.vertices(m), &other.vertices(m))
+    }
+
+    /// Member `m`'s box's vertices at home ([`Obb::vertices`]).
+    pub fn vertices(&self, m: usize) -> [Vector3<f64>; 8] {
+        self.home[m].vertices()
+    }
+
+    /// [`Solids::member_shift`] given member `m`'s [`Solids::vertices`] in both (`mine` of
+    /// `self`, `theirs` of `other`): the same value, for a caller that compares one design
+    /// with several.
+    pub fn member_shift_of(
+        &self,
+        other: &Solids,
+        m: usize,
+        tilt: [f64; 2],
+        mine: &[Vector3<f64>; 8],
+        theirs: &[Vector3<f64>; 8],
+    ) -> f64 {
+        let shift = crate::geometry::vertex_shift_of(mine, theirs);
         match component(m) {
             Component::Link(i) => {
                 let i = (i - 1) as usize;
