@@ -60,6 +60,55 @@ impl Obb {
         }
     }
 
+    /// The box turned about the x axis through the origin by `r` (a rotation with `r[0][0] =
+    /// 1` and zeros in the rest of its first row and column, as `kinematics::rx` builds it):
+    /// [`Obb::moved`] by `r` without the products by that row's and column's ones and zeros
+    /// (15 products where the full one takes 36), the same values up to a zero's sign.
+    #[inline]
+    pub fn turned_about_x(&self, r: &Matrix3<f64>) -> Self {
+        debug_assert!(
+            r[(0, 0)] == 1.0 && r[(0, 1)] == 0.0 && r[(0, 2)] == 0.0,
+            "a rotation about x"
+        );
+        debug_assert!(r[(1, 0)] == 0.0 && r[(2, 0)] == 0.0, "a rotation about x");
+        self.turned_by(|v| turn_about_x(r, &v))
+    }
+
+    /// [`Obb::turned_about_x`] about the y axis (`r[1][1] = 1`, as `kinematics::ry` builds
+    /// it).
+    #[inline]
+    pub fn turned_about_y(&self, r: &Matrix3<f64>) -> Self {
+        debug_assert!(
+            r[(1, 1)] == 1.0 && r[(1, 0)] == 0.0 && r[(1, 2)] == 0.0,
+            "a rotation about y"
+        );
+        debug_assert!(r[(0, 1)] == 0.0 && r[(2, 1)] == 0.0, "a rotation about y");
+        self.turned_by(|v| turn_about_y(r, &v))
+    }
+
+    #[inline]
+    fn turned_by(&self, turn: impl Fn(Vector3<f64>) -> Vector3<f64>) -> Self {
+        let a = &self.axes;
+        Obb {
+            centre: turn(self.centre),
+            axes: Matrix3::from_columns(&[
+                turn(a.column(0).into_owned()),
+                turn(a.column(1).into_owned()),
+                turn(a.column(2).into_owned()),
+            ]),
+            half: self.half,
+        }
+    }
+
+    /// The box shifted by `t` (turned by no rotation).
+    #[inline]
+    pub fn shifted(&self, t: &Vector3<f64>) -> Self {
+        Obb {
+            centre: self.centre + t,
+            ..*self
+        }
+    }
+
     /// Radius of the sphere about the centre that holds the box.
     pub fn radius(&self) -> f64 {
         self.half.norm()
@@ -127,6 +176,27 @@ pub fn segment_distance(
 ) -> f64 {
     let (p, q) = segment_closest(p0, p1, q0, q1);
     (p - q).norm()
+}
+
+/// `r v` for a rotation `r` about x ([`Obb::turned_about_x`]): nalgebra's sums of products,
+/// less the products by `r`'s ones and zeros.
+#[inline]
+pub fn turn_about_x(r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        v[0],
+        r[(1, 1)] * v[1] + r[(1, 2)] * v[2],
+        r[(2, 1)] * v[1] + r[(2, 2)] * v[2],
+    )
+}
+
+/// `r v` for a rotation `r` about y ([`Obb::turned_about_y`]).
+#[inline]
+pub fn turn_about_y(r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        r[(0, 0)] * v[0] + r[(0, 2)] * v[2],
+        v[1],
+        r[(2, 0)] * v[0] + r[(2, 2)] * v[2],
+    )
 }
 
 /// [`Obb::vertex_shift`] from the two boxes' [`Obb::vertices`] (a caller comparing one box
@@ -1022,6 +1092,33 @@ mod tests {
             apart > 150 && overlapping > 40,
             "{apart} apart, {overlapping} overlapping"
         );
+    }
+
+    /// Self-consistency: a box turned about x or y by the structured products is the box
+    /// [`Obb::moved`] by the full ones (equal values: `==` takes a zero's two signs as one),
+    /// at angles across and beyond the workspace's.
+    #[test]
+    fn turns_about_x_and_y_are_the_full_products() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let z = Vector3::zeros();
+        for _ in 0..200 {
+            let b = random_box(&mut rng);
+            let a = rng.random_range(-1.5..1.5);
+            for (r, t) in [
+                (
+                    crate::kinematics::rx(a),
+                    b.turned_about_x(&crate::kinematics::rx(a)),
+                ),
+                (
+                    crate::kinematics::ry(a),
+                    b.turned_about_y(&crate::kinematics::ry(a)),
+                ),
+            ] {
+                let m = b.moved(&r, &z);
+                assert!(m.centre == t.centre && m.axes == t.axes && m.half == t.half);
+            }
+        }
     }
 
     /// Self-consistency: the vertices built from the scaled half edges are the corners

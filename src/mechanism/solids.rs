@@ -280,25 +280,6 @@ impl Solids {
         }
     }
 
-    /// The rigid motion of member `m` at a pose, from the two rotations.
-    #[inline]
-    fn motion(
-        &self,
-        m: usize,
-        ra: &Matrix3<f64>,
-        rb: &Matrix3<f64>,
-    ) -> (Matrix3<f64>, Vector3<f64>) {
-        match component(m) {
-            Component::A => (*ra, Vector3::zeros()),
-            Component::B => (*rb, Vector3::zeros()),
-            Component::Link(i) => {
-                let i = (i - 1) as usize;
-                let r = if i % 2 == 0 { ra } else { rb };
-                (Matrix3::identity(), r * self.b_home[i] - self.b_home[i])
-            }
-        }
-    }
-
     /// Every member at the home pose, in its component's frame.
     pub fn home(&self) -> &[Obb; 23] {
         &self.home
@@ -353,10 +334,7 @@ impl Solids {
     /// Every member at `pose`, in the order of [`MEMBERS`].
     pub fn at(&self, pose: Pose) -> [Obb; 23] {
         let (ra, rb) = (rx(pose.theta1), ry(pose.theta2));
-        std::array::from_fn(|m| {
-            let (r, t) = self.motion(m, &ra, &rb);
-            self.home[m].moved(&r, &t)
-        })
+        std::array::from_fn(|m| self.member_turned(m, &ra, &rb))
     }
 
     /// Member `m` alone at `pose`.
@@ -370,11 +348,28 @@ impl Solids {
         (rx(pose.theta1), ry(pose.theta2))
     }
 
-    /// Member `m` with A and B turned by `ra`, `rb` ([`Solids::rotations`]).
+    /// Member `m` with A and B turned by `ra` (about x) and `rb` (about y), as
+    /// [`Solids::rotations`] builds them: [`Obb::moved`] by its component's rotation (a link: shifted by its joint point's move), with the
+    /// rotations' products by their ones and zeros left out (the sweeps' innermost loops
+    /// place boxes; the same values up to a zero's sign).
     #[inline]
     pub fn member_turned(&self, m: usize, ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> Obb {
-        let (r, t) = self.motion(m, ra, rb);
-        self.home[m].moved(&r, &t)
+        let home = &self.home[m];
+        match component(m) {
+            Component::A => home.turned_about_x(ra),
+            Component::B => home.turned_about_y(rb),
+            Component::Link(i) => {
+                let i = (i - 1) as usize;
+                let b = &self.b_home[i];
+                // (the joint point turned with its component, then the link shifted by its move)
+                let turned = if i % 2 == 0 {
+                    crate::geometry::turn_about_x(ra, b)
+                } else {
+                    crate::geometry::turn_about_y(rb, b)
+                };
+                home.shifted(&(turned - b))
+            }
+        }
     }
 
     /// How member `m` moves with the pose: the angle it follows (0: theta1, 1: theta2; a
