@@ -63,7 +63,7 @@ impl Obb {
     /// The box turned about the x axis through the origin by `r` (a rotation with `r[0][0] =
     /// 1` and zeros in the rest of its first row and column, as `kinematics::rx` builds it):
     /// [`Obb::moved`] by `r` without the products by that row's and column's ones and zeros
-    /// (15 products where the full one takes 36), the same values up to a zero's sign.
+    /// (16 products where the full ones take 36), the same values up to a zero's sign.
     #[inline]
     pub fn turned_about_x(&self, r: &Matrix3<f64>) -> Self {
         debug_assert!(
