@@ -48,10 +48,6 @@ mod tests {
     use super::*;
     use std::hash::{BuildHasher, BuildHasherDefault};
 
-    /// Rim parameters k / (120 2^m), as the clearance search polls them, spread over the
-    /// buckets of a 2048-bucket table about as random hashes would (n keys in b buckets at
-    /// random fill b (1 - exp(-n / b)) of them on average, a handful at most in one): every
-    /// bit of a key counts.
     /// Self-consistency: bytes hash as the words they make, little-endian, the last one
     /// padded with zeros (what the byte-by-byte copy did before the whole-word path), for
     /// every length up to three words and a bit.
@@ -77,6 +73,10 @@ mod tests {
         }
     }
 
+    /// Rim parameters k / (120 2^m), as the clearance search polls them, spread over the
+    /// buckets of a 2048-bucket table about as random hashes would (n keys in b buckets at
+    /// random fill b (1 - exp(-n / b)) of them on average, a handful at most in one): every
+    /// bit of a key counts.
     #[test]
     fn boundary_parameters_spread_over_the_buckets() {
         let b = BuildHasherDefault::<BitsHasher>::default();

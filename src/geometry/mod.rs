@@ -66,11 +66,6 @@ impl Obb {
     /// (16 products where the full ones take 36), the same values up to a zero's sign.
     #[inline]
     pub fn turned_about_x(&self, r: &Matrix3<f64>) -> Self {
-        debug_assert!(
-            r[(0, 0)] == 1.0 && r[(0, 1)] == 0.0 && r[(0, 2)] == 0.0,
-            "a rotation about x"
-        );
-        debug_assert!(r[(1, 0)] == 0.0 && r[(2, 0)] == 0.0, "a rotation about x");
         self.turned_by(|v| turn_about_x(r, &v))
     }
 
@@ -78,11 +73,6 @@ impl Obb {
     /// it).
     #[inline]
     pub fn turned_about_y(&self, r: &Matrix3<f64>) -> Self {
-        debug_assert!(
-            r[(1, 1)] == 1.0 && r[(1, 0)] == 0.0 && r[(1, 2)] == 0.0,
-            "a rotation about y"
-        );
-        debug_assert!(r[(0, 1)] == 0.0 && r[(2, 1)] == 0.0, "a rotation about y");
         self.turned_by(|v| turn_about_y(r, &v))
     }
 
@@ -182,6 +172,10 @@ pub fn segment_distance(
 /// less the products by `r`'s ones and zeros.
 #[inline]
 pub fn turn_about_x(r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    debug_assert!(
+        r[(0, 0)] == 1.0 && [r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(2, 0)]] == [0.0; 4],
+        "a rotation about x"
+    );
     Vector3::new(
         v[0],
         r[(1, 1)] * v[1] + r[(1, 2)] * v[2],
@@ -192,6 +186,10 @@ pub fn turn_about_x(r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
 /// `r v` for a rotation `r` about y ([`Obb::turned_about_y`]).
 #[inline]
 pub fn turn_about_y(r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    debug_assert!(
+        r[(1, 1)] == 1.0 && [r[(1, 0)], r[(1, 2)], r[(0, 1)], r[(2, 1)]] == [0.0; 4],
+        "a rotation about y"
+    );
     Vector3::new(
         r[(0, 0)] * v[0] + r[(0, 2)] * v[2],
         v[1],

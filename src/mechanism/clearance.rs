@@ -100,7 +100,7 @@ pub struct SweepTraces {
     /// the same rotations, bit for bit.
     rim: RimTurns,
     /// The traced designs' members' vertices at home, found when a shift first needs them
-    /// ([`Solids::member_shift_of`]; dropped with the last trace of their design).
+    /// ([`Solids::member_shift`]; dropped with the last trace of their design).
     vertices: Vec<(Arc<Solids>, Box<TracedVertices>)>,
 }
 
@@ -378,10 +378,13 @@ impl ClearanceSearch {
         let mut traced = std::mem::take(&mut traces.vertices);
         traced.retain(|(s, _)| Arc::strong_count(s) > 1);
         let mut mine: [Option<[Vector3<f64>; 8]>; 23] = [None; 23];
-        let mut shifts: Vec<(*const Solids, usize, [Option<f64>; 23])> = Vec::new();
+        // (per traced design met in this test: its index in `traced`, the shifts found)
+        let mut shifts: Vec<(usize, [Option<f64>; 23])> = Vec::new();
         let mut shift = |t: &PairTrace, q: usize| -> f64 {
-            let key = Arc::as_ptr(&t.solids);
-            let row = match shifts.iter().position(|(k, ..)| *k == key) {
+            let row = match shifts
+                .iter()
+                .position(|(v, _)| Arc::ptr_eq(&traced[*v].0, &t.solids))
+            {
                 Some(r) => r,
                 None => {
                     let v = match traced.iter().position(|(s, _)| Arc::ptr_eq(s, &t.solids)) {
@@ -391,18 +394,17 @@ impl ClearanceSearch {
                             traced.len() - 1
                         }
                     };
-                    shifts.push((key, v, [None; 23]));
+                    shifts.push((v, [None; 23]));
                     shifts.len() - 1
                 }
             };
             let (i, j) = self.reps[q];
             let mut of = |m: usize| {
-                let (_, v, known) = &mut shifts[row];
+                let (v, known) = &mut shifts[row];
                 *known[m].get_or_insert_with(|| {
-                    let theirs = *mine[m].get_or_insert_with(|| solids.vertices(m));
-                    let old = traced[*v].1[m].get_or_insert_with(|| t.solids.vertices(m));
-                    t.solids
-                        .member_shift_of(&solids, m, self.tilt, old, &theirs)
+                    let theirs = *mine[m].get_or_insert_with(|| solids.home()[m].vertices());
+                    let old = traced[*v].1[m].get_or_insert_with(|| t.solids.home()[m].vertices());
+                    t.solids.member_shift(&solids, m, self.tilt, old, &theirs)
                 })
             };
             of(i) + of(j)

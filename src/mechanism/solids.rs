@@ -300,20 +300,10 @@ impl Solids {
     /// the two designs by at most the sum of its members' bounds. A and B turn their members
     /// rigidly (the rotation keeps the home boxes' vertex shift, [`Obb::vertex_shift`]); a
     /// link is shifted besides by `(R - I)` times its joint point's change, and
-    /// `|(R - I) u| <= |angle| |u|`.
-    pub fn member_shift(&self, other: &Solids, m: usize, tilt: [f64; 2]) -> f64 {
-        self.member_shift_of(other, m, tilt, &self.vertices(m), &other.vertices(m))
-    }
-
-    /// Member `m`'s box's vertices at home ([`Obb::vertices`]).
-    pub fn vertices(&self, m: usize) -> [Vector3<f64>; 8] {
-        self.home[m].vertices()
-    }
-
-    /// [`Solids::member_shift`] given member `m`'s [`Solids::vertices`] in both (`mine` of
-    /// `self`, `theirs` of `other`): the same value, for a caller that compares one design
-    /// with several.
-    pub fn member_shift_of(
+    /// `|(R - I) u| <= |angle| |u|`. `mine` and `theirs` are the member's home box's
+    /// [`Obb::vertices`] in `self` and in `other` (a caller comparing one design with several
+    /// keeps them).
+    pub fn member_shift(
         &self,
         other: &Solids,
         m: usize,
@@ -349,9 +339,10 @@ impl Solids {
     }
 
     /// Member `m` with A and B turned by `ra` (about x) and `rb` (about y), as
-    /// [`Solids::rotations`] builds them: [`Obb::moved`] by its component's rotation (a link: shifted by its joint point's move), with the
-    /// rotations' products by their ones and zeros left out (the sweeps' innermost loops
-    /// place boxes; the same values up to a zero's sign).
+    /// [`Solids::rotations`] builds them: [`Obb::moved`] by its component's rotation (a link
+    /// shifted by its joint point's move), with the rotations' products by their ones and
+    /// zeros left out (the sweeps' innermost loops place boxes; the same values up to a
+    /// zero's sign).
     #[inline]
     pub fn member_turned(&self, m: usize, ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> Obb {
         let home = &self.home[m];
