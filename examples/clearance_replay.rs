@@ -3,14 +3,28 @@
 //! design of a run's history (in its order, on one thread, each repeat with nothing memoised)
 //! and then the rows the solver asks for, and prints the medians. Run it under
 //! `perf record` to see where the clearance's time goes. With `THRASH=1` each test starts
-//! with a cold cache (4 MB written between tests), as in a run where the FE solves come
-//! between them (measured: +17 % a test).
+//! with a cold cache (4 MB written between tests); with `EVAL=1` each follows one FE
+//! evaluation of the study's start, as in a run, where the model's solves come between the
+//! tests and take the caches (measured: about 1.8 times the warm test; `THRASH` gives 1.2).
+//! `WINDOW=a-b` evaluates only before tests a..b and runs those through `windowed_check`, so
+//! that `valgrind --tool=callgrind --cache-sim=yes --toggle-collect='*windowed_check*'`
+//! profiles the middle of a run, traces built, as a run meets it.
 
 use kedopt::optim::Problem;
+
+// the binary's allocator, so that the profile's allocations cost what they cost in a run
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+/// The exact test of the windowed designs (a symbol of its own to collect a profile in).
+#[inline(never)]
+fn windowed_check(problem: &kedopt::ked::KedProblem, x: &[f64]) -> bool {
+    problem.explicit_check(x).is_err()
 }
 
 fn main() {
@@ -36,24 +50,43 @@ fn main() {
             cols.iter().map(|&c| f.get(c)?.parse().ok()).collect()
         })
         .collect();
-    let (mut test, mut vals, mut grads, mut again, mut viol) =
-        (vec![], vec![], vec![], vec![], vec![]);
+    let (mut test, mut vals, mut grads, mut again, mut viol, mut learn) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut refused = 0;
     for _ in 0..repeats {
         let problem = kedopt::ked::KedProblem::from_study(&study);
         let thrash = std::env::var("THRASH").is_ok();
+        // with EVAL=1 each test follows one design's FE evaluation (the Table 1 design's), as
+        // in a run, where the model's solves come between the tests
+        let eval = std::env::var("EVAL").is_ok();
+        let start = problem.start.clone();
+        let window: Option<(usize, usize)> = std::env::var("WINDOW").ok().map(|w| {
+            let (a, b) = w.split_once('-').expect("WINDOW=a-b");
+            (a.parse().expect("a"), b.parse().expect("b"))
+        });
         let mut junk = vec![0u8; 4 << 20];
         let mut spent = 0.0;
         refused = 0;
-        for x in &xs {
+        for (n, x) in xs.iter().enumerate() {
+            // WINDOW=a-b: only tests a..b follow an FE evaluation (with EVAL=1) and go
+            // through `windowed_check` (for `valgrind --toggle-collect=*windowed_check*`)
+            let in_window = window.is_none_or(|(a, b)| (a..b).contains(&n));
             if thrash {
                 for (i, b) in junk.iter_mut().enumerate() {
                     *b = b.wrapping_add(i as u8);
                 }
                 std::hint::black_box(&junk);
             }
+            if eval && in_window {
+                std::hint::black_box(problem.evaluate(&start));
+            }
             let t0 = std::time::Instant::now();
-            if problem.explicit_check(x).is_err() {
+            let verdict = if window.is_some() && in_window {
+                windowed_check(&problem, x)
+            } else {
+                problem.explicit_check(x).is_err()
+            };
+            if verdict {
                 refused += 1;
             }
             spent += t0.elapsed().as_secs_f64();
@@ -66,6 +99,16 @@ fn main() {
             std::hint::black_box(problem.explicit_check(x).is_err());
         }
         again.push(t3.elapsed().as_secs_f64());
+        // the same designs learnt from by a run that starts with nothing learnt (a Pareto
+        // cap preloads every earlier cap's records), twice: the second pass adds nothing
+        let fresh = problem.with_fresh_rows();
+        let t5 = std::time::Instant::now();
+        for _ in 0..2 {
+            for x in &xs {
+                fresh.learn(x);
+            }
+        }
+        learn.push(t5.elapsed().as_secs_f64() / 2.0);
         let t1 = std::time::Instant::now();
         for x in &xs {
             std::hint::black_box(problem.explicit_values(x));
@@ -87,9 +130,10 @@ fn main() {
     let n = xs.len() as f64;
     let least = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min) * 1e6 / n;
     eprintln!(
-        "least of {repeats}: exact test {:.1} us, known design {:.2} us, violation check {:.2} us, row values {:.1} us, rows with gradients {:.1} us",
+        "least of {repeats}: exact test {:.1} us, known design {:.2} us, learnt from {:.2} us, violation check {:.2} us, row values {:.1} us, rows with gradients {:.1} us",
         least(&test),
         least(&again),
+        least(&learn),
         least(&viol),
         least(&vals),
         least(&grads)

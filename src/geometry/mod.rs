@@ -27,6 +27,13 @@ pub struct Obb {
 }
 
 impl Obb {
+    /// A placeholder: a point at the origin (zero axes and extents).
+    pub const EMPTY: Obb = Obb {
+        centre: Vector3::new(0.0, 0.0, 0.0),
+        axes: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        half: Vector3::new(0.0, 0.0, 0.0),
+    };
+
     /// The box of a prism of section `width x height` between `p1` and `p2`, its width along
     /// `width_dir` (made normal to the axis), its height along `axis x width`.
     pub fn prism(

@@ -173,20 +173,20 @@ struct Prior<'a> {
 }
 
 impl PairTrace {
-    fn new(solids: &Arc<Solids>, at: &[f64]) -> Self {
+    fn new(solids: &Arc<Solids>, at: Vec<f64>) -> Self {
         PairTrace {
             solids: solids.clone(),
             lower: at.iter().copied().fold(f64::INFINITY, f64::min),
-            at: Arc::new(at.to_vec()),
+            at: Arc::new(at),
         }
     }
 }
 
-/// What a sweep found: the pairs' minima, and per pair (pair-major) a lower bound of its value
-/// at every sweep point.
+/// What a sweep found: the pairs' minima, and per pair a lower bound of its value at every
+/// sweep point (each pair's own vector: it becomes the pair's trace as it is).
 struct Sweep {
     minima: Vec<PairMinimum>,
-    at: Vec<f64>,
+    at: Vec<Vec<f64>>,
 }
 
 /// Rounding allowance of the bound between two designs [m].
@@ -424,7 +424,6 @@ impl ClearanceSearch {
                 break;
             }
         }
-        let npts = self.points.len();
         // the pairs left open, with their own last sweep's shift where they have one
         let mut open: Vec<(usize, Option<f64>)> = Vec::new();
         for q in 0..nrep {
@@ -451,9 +450,10 @@ impl ClearanceSearch {
                 Some(&mut traces.rim),
                 false,
             );
-            let all: Vec<PairTrace> = (0..nrep)
-                .map(|q| PairTrace::new(&solids, &s.at[q * npts..(q + 1) * npts]))
-                .collect();
+            let all: Vec<PairTrace> =
+                s.at.into_iter()
+                    .map(|at| PairTrace::new(&solids, at))
+                    .collect();
             traces.pairs = all.iter().cloned().map(Some).collect();
             if traces.full.len() >= FULL_SWEEPS {
                 traces.full.pop_front();
@@ -485,8 +485,8 @@ impl ClearanceSearch {
                 Some(&mut traces.rim),
                 false,
             );
-            for (k, &(q, _)) in open.iter().enumerate() {
-                traces.pairs[q] = Some(PairTrace::new(&solids, &sw.at[k * npts..(k + 1) * npts]));
+            for (&(q, _), at) in open.iter().zip(sw.at) {
+                traces.pairs[q] = Some(PairTrace::new(&solids, at));
             }
             sw.minima
         };
@@ -549,6 +549,13 @@ impl ClearanceSearch {
         clear_values: bool,
     ) -> Sweep {
         let np = pairs.len();
+        if np == 0 {
+            // (a partial sweep whose pairs the priors all closed)
+            return Sweep {
+                minima: vec![],
+                at: vec![],
+            };
+        }
         let mut best = vec![(f64::INFINITY, 0usize); np];
         // between samples a clearance falls by at most reach * spacing
         let reach = solids.reach();
@@ -558,45 +565,36 @@ impl ClearanceSearch {
         // pose of a coarse grid, less what the spheres can move between its points, are never
         // close: they skip the sweep (their value is then taken at one pose).
         // (A sweep with priors sweeps only pairs the priors could not close: none is far.)
-        let far: Vec<bool> = if !prior.is_empty() {
-            vec![false; np]
-        } else {
+        // (pose by pose, each member placed once a pose where a pair still open needs it, on
+        // the stack: the grid's boxes of every member would be 70 kB written a sweep)
+        let mut far = vec![prior.is_empty(); np];
+        if prior.is_empty() {
             let slack = 2.0 * reach * self.coarse_spacing_rad;
-            let mut used = [false; 23];
-            for &(i, j) in pairs {
-                used[i] = true;
-                used[j] = true;
+            for (ra, rb) in &self.coarse_turns {
+                let mut boxes: [Option<Obb>; 23] = [None; 23];
+                for (q, &(i, j)) in pairs.iter().enumerate() {
+                    if far[q] {
+                        let bi = *boxes[i].get_or_insert_with(|| solids.member_turned(i, ra, rb));
+                        let bj = *boxes[j].get_or_insert_with(|| solids.member_turned(j, ra, rb));
+                        far[q] = crate::geometry::sphere_bound(&bi, &bj) - slack >= track;
+                    }
+                }
             }
-            let placed: Vec<[Option<Obb>; 23]> = self
-                .coarse_turns
-                .iter()
-                .map(|(ra, rb)| {
-                    std::array::from_fn(|m| used[m].then(|| solids.member_turned(m, ra, rb)))
-                })
-                .collect();
-            pairs
-                .iter()
-                .map(|&(i, j)| {
-                    placed.iter().all(|b| {
-                        let (bi, bj) = (b[i].as_ref().expect("used"), b[j].as_ref().expect("used"));
-                        crate::geometry::sphere_bound(bi, bj) - slack >= track
-                    })
-                })
-                .collect()
-        };
+        }
         let npts = self.points.len();
-        // every point's lower bound of every pair's value (a far pair's: the tracking limit)
-        let mut at = vec![track; np * npts];
         // A pair last seen at least `lb` apart at pose p0 cannot come below `cut` before its
         // members have moved by lb - cut: each member follows one angle (A theta1, B theta2,
         // a link its joint's) and moves by at most its reach times that angle's change. Such
         // poses are skipped, and a member's box is placed only when a pair needs it.
         let reach_of: Vec<(usize, f64)> = (0..23).map(|m| solids.member_reach(m)).collect();
-        if !prior.is_empty() {
+        let at = if !prior.is_empty() {
             // (priors come with the partial sweeps only, which track nothing beyond the limit)
             debug_assert!(track_extra == 0.0, "a sweep with priors tracks no extra");
-            self.sweep_with_priors(solids, pairs, prior, limit, &reach_of, &mut best, &mut at);
+            self.sweep_with_priors(solids, pairs, prior, limit, &reach_of, &mut best)
         } else {
+            // every point's lower bound of every pair's value (a far pair's: the tracking
+            // limit)
+            let mut at = vec![vec![track; npts]; np];
             let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
             for (k, (_, pose, _)) in self.points.iter().enumerate() {
                 let (ra, rb) = &self.turns[k];
@@ -615,7 +613,7 @@ impl ClearanceSearch {
                     if let Some((lb, p0)) = seen[q] {
                         let moved = pair_moved(reach_of[i], reach_of[j], *pose, p0);
                         if lb - moved >= cut {
-                            at[q * npts + k] = lb - moved;
+                            at[q][k] = lb - moved;
                             continue;
                         }
                     }
@@ -624,10 +622,11 @@ impl ClearanceSearch {
                     let (Ok(v) | Err(v)) = crate::geometry::signed_distance_or_bound(&bi, &bj, cut)
                         .inspect(|&c| keep_least(&mut best[q], c, k));
                     seen[q] = Some((v, *pose));
-                    at[q * npts + k] = v;
+                    at[q][k] = v;
                 }
             }
-        }
+            at
+        };
         let mut out = Vec::with_capacity(np);
         for (q, &p) in pairs.iter().enumerate() {
             let (c, k) = best[q];
@@ -711,36 +710,35 @@ impl ClearanceSearch {
         limit: f64,
         reach_of: &[(usize, f64)],
         best: &mut [(f64, usize)],
-        at: &mut [f64],
-    ) {
+    ) -> Vec<Vec<f64>> {
         let npts = self.points.len();
+        let mut at = Vec::with_capacity(pairs.len());
         let mut open: Vec<usize> = Vec::with_capacity(npts);
-        let mut bounds: Vec<f64> = Vec::with_capacity(npts);
         for (q, &(i, j)) in pairs.iter().enumerate() {
             let pr = prior[q]
                 .as_ref()
                 .expect("a sweep with priors has one for every pair");
-            let row = &mut at[q * npts..(q + 1) * npts];
             open.clear();
             // The bounds ([`Prior`]), in loops without branches (this sweep's many pairs
             // spend much of their time here), then the first least of them, as `min_by`
-            // finds it.
-            bounds.clear();
+            // finds it, then the row's values: the bounds less the rounding allowance (each
+            // pair's row written once, in place: it becomes the pair's trace).
+            let mut row: Vec<f64> = Vec::with_capacity(npts);
             let (full, s) = pr.full;
             match pr.own {
-                None => bounds.extend(full.iter().map(|f| f - s)),
+                None => row.extend(full.iter().map(|f| f - s)),
                 Some((own, so)) => {
-                    bounds.extend(full.iter().zip(own).map(|(f, o)| (f - s).max(o - so)))
+                    row.extend(full.iter().zip(own).map(|(f, o)| (f - s).max(o - so)))
                 }
             }
             let mut first = (0, f64::NAN);
-            for (k, &b) in bounds.iter().enumerate() {
+            for (k, &b) in row.iter().enumerate() {
                 if k == 0 || b.total_cmp(&first.1).is_lt() {
                     first = (k, b);
                 }
             }
-            for (k, (v, b)) in row.iter_mut().zip(&bounds).enumerate() {
-                *v = b - SHIFT_EPS;
+            for (k, v) in row.iter_mut().enumerate() {
+                *v -= SHIFT_EPS;
                 if *v < limit {
                     open.push(k);
                 }
@@ -781,7 +779,9 @@ impl ClearanceSearch {
                 seen = (v, pose);
                 row[k] = v;
             }
+            at.push(row);
         }
+        at
     }
 
     /// The least clearance over the rule pairs at one pose, and the pair (for maps).

@@ -206,13 +206,21 @@ pub struct Solids {
 impl Solids {
     pub fn new(d: &Design) -> Self {
         let nodes = Nodes::of(d);
+        // (a loop, not 23 calls laid out one after another: less code to fetch, see below)
+        let mut home = [Obb::EMPTY; 23];
+        for (m, h) in home.iter_mut().enumerate() {
+            *h = Self::member_home(d, m, &nodes);
+        }
         Solids {
-            home: std::array::from_fn(|m| Self::member_home(d, m, &nodes)),
+            home,
             b_home: nodes.joints,
         }
     }
 
-    /// Member `m`'s box at home: the element of mechanism::build, same order.
+    /// Member `m`'s box at home: the element of mechanism::build, same order. (Not inlined:
+    /// each test builds one design's solids right after the model's solves have taken the
+    /// caches, and one copy of this is 23 times less code to fetch than one per member.)
+    #[inline(never)]
     fn member_home(d: &Design, m: usize, nodes: &Nodes) -> Obb {
         let prism = |p: Vector3<f64>, q: Vector3<f64>, s: crate::fe::Rect, w: Vector3<f64>| {
             Obb::prism(p, q, s.w, s.h, w)
@@ -367,6 +375,7 @@ impl Solids {
     /// link translates with its joint point on A or B) and the largest distance of its points
     /// from that angle's axis, so that the member moves by at most that times the angle's
     /// change. [`Solids::reach`] is the largest over the members.
+    #[inline(never)] // (one copy for the loops over the members: see `member_home`)
     pub fn member_reach(&self, m: usize) -> (usize, f64) {
         match component(m) {
             Component::Link(i) => {
