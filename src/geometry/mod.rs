@@ -636,7 +636,9 @@ fn contact_of(a: &Obb, b: &Obb, distance: f64, w: Witness) -> Contact {
 /// lies within `upper - gap` of a's support plane along n and q within as much of b's:
 /// features wholly outside those slabs (by more than a rounding allowance) cannot be closest
 /// and are left out. A vertex that comes within rounding of the gap is the distance (the
-/// gap bounds it from below), as in the caller's quick test.
+/// gap bounds it from below), as in the caller's quick test. (Not inlined: the quick test
+/// settles most calls, and a caller that needs no feature search fetches none of its code.)
+#[inline(never)]
 fn separated_distance(
     a: &Obb,
     b: &Obb,
