@@ -53,23 +53,20 @@ fn main() {
     let (mut test, mut vals, mut grads, mut again, mut viol, mut learn) =
         (vec![], vec![], vec![], vec![], vec![], vec![]);
     let mut refused = 0;
+    // (the module docs say what each setting does)
+    let thrash = std::env::var("THRASH").is_ok();
+    let eval = std::env::var("EVAL").is_ok();
+    let window: Option<(usize, usize)> = std::env::var("WINDOW").ok().map(|w| {
+        let (a, b) = w.split_once('-').expect("WINDOW=a-b");
+        (a.parse().expect("a"), b.parse().expect("b"))
+    });
     for _ in 0..repeats {
         let problem = kedopt::ked::KedProblem::from_study(&study);
-        let thrash = std::env::var("THRASH").is_ok();
-        // with EVAL=1 each test follows one design's FE evaluation (the Table 1 design's), as
-        // in a run, where the model's solves come between the tests
-        let eval = std::env::var("EVAL").is_ok();
         let start = problem.start.clone();
-        let window: Option<(usize, usize)> = std::env::var("WINDOW").ok().map(|w| {
-            let (a, b) = w.split_once('-').expect("WINDOW=a-b");
-            (a.parse().expect("a"), b.parse().expect("b"))
-        });
         let mut junk = vec![0u8; 4 << 20];
         let mut spent = 0.0;
         refused = 0;
         for (n, x) in xs.iter().enumerate() {
-            // WINDOW=a-b: only tests a..b follow an FE evaluation (with EVAL=1) and go
-            // through `windowed_check` (for `valgrind --toggle-collect=*windowed_check*`)
             let in_window = window.is_none_or(|(a, b)| (a..b).contains(&n));
             if thrash {
                 for (i, b) in junk.iter_mut().enumerate() {

@@ -27,8 +27,9 @@ pub struct Obb {
 }
 
 impl Obb {
-    /// A placeholder: a point at the origin (zero axes and extents).
-    pub const EMPTY: Obb = Obb {
+    /// A placeholder to fill an array before its boxes are built: a point at the origin
+    /// (zero axes and extents).
+    pub(crate) const EMPTY: Obb = Obb {
         centre: Vector3::new(0.0, 0.0, 0.0),
         axes: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
         half: Vector3::new(0.0, 0.0, 0.0),

@@ -564,9 +564,9 @@ impl ClearanceSearch {
         // Pairs whose bounding spheres stay apart by more than the tracking limit at every
         // pose of a coarse grid, less what the spheres can move between its points, are never
         // close: they skip the sweep (their value is then taken at one pose).
-        // (A sweep with priors sweeps only pairs the priors could not close: none is far.)
-        // (pose by pose, each member placed once a pose where a pair still open needs it, on
-        // the stack: the grid's boxes of every member would be 70 kB written a sweep)
+        // (A sweep with priors sweeps only pairs the priors could not close: none is far.) The
+        // grid is taken pose by pose, each member placed once a pose where a pair still far
+        // needs it, on the stack: the grid's boxes of every member would be 70 kB written.
         let mut far = vec![prior.is_empty(); np];
         if prior.is_empty() {
             let slack = 2.0 * reach * self.coarse_spacing_rad;
