@@ -19,15 +19,21 @@ fn main() {
         .iter()
         .map(|s| s.pose)
         .collect();
+    // (the lanes take the poses in the order a design's sweep does: largest tilt first)
+    let sorted: Vec<_> = kedopt::analysis::schedule::sweep_order(&poses)
+        .into_iter()
+        .map(|i| poses[i])
+        .collect();
     let me = FastModel::for_modes(&d, ModelSpec::euler_bernoulli(1), 4).unwrap();
     let mt = FastModel::for_modes(&d, ModelSpec::timoshenko(1), 4).unwrap();
     let (mut se, mut st) = (me.session(), mt.session());
     let mut r = Vec::new();
+    let (mut ea, mut tb) = (Vec::new(), Vec::new());
     let mut acc = 0.0;
     for _ in 0..reps {
         let t = Instant::now();
         if lanes {
-            acc += se.frequencies_batch(&poses, 4).unwrap()[0][0];
+            acc += se.frequencies_batch(&sorted, 4).unwrap()[0][0];
         } else {
             for &p in &poses {
                 acc += se.frequencies(p, 4, false).unwrap()[0];
@@ -36,7 +42,7 @@ fn main() {
         let a = t.elapsed().as_secs_f64();
         let t = Instant::now();
         if lanes {
-            acc += st.frequencies_batch(&poses, 4).unwrap()[0][0];
+            acc += st.frequencies_batch(&sorted, 4).unwrap()[0][0];
         } else {
             for &p in &poses {
                 acc += st.frequencies(p, 4, false).unwrap()[0];
@@ -44,12 +50,19 @@ fn main() {
         }
         let b = t.elapsed().as_secs_f64();
         r.push(b / a);
+        ea.push(a);
+        tb.push(b);
     }
-    r.sort_by(f64::total_cmp);
+    for v in [&mut r, &mut ea, &mut tb] {
+        v.sort_by(f64::total_cmp);
+    }
+    let us = |v: &[f64]| v[reps / 2] * 1e6 / poses.len() as f64;
     println!(
-        "timo/eb one-by-one ratio median {:.3} p25 {:.3} p75 {:.3} acc {acc}",
+        "timo/eb ratio median {:.3} p25 {:.3} p75 {:.3}; per pose (medians) EB {:.1} us, Timoshenko {:.1} us; acc {acc}",
         r[reps / 2],
         r[reps / 4],
-        r[3 * reps / 4]
+        r[3 * reps / 4],
+        us(&ea),
+        us(&tb)
     );
 }

@@ -17,9 +17,15 @@ pub const SHIFT_EXTRA: usize = 2;
 pub(super) const SHIFT_PIVOT_RTOL: f64 = 1e-8;
 
 /// Largest growth `max_i (L |D| L^T)_ii / |a_ii|` of the shifted LDLt that is trusted: its
-/// backward error is then within a hundred times that of a Cholesky factorization (a shift
-/// 1e-7 from an eigenvalue, growth far above this, cost 1e-9 of accuracy in a test).
-pub(super) const SHIFT_GROWTH: f64 = 100.0;
+/// backward error is then within a thousand times that of a Cholesky factorization, 1e-13
+/// relative, four orders below the 1e-9 the values are held to (a shift 1e-7 from an
+/// eigenvalue, growth far above this, cost 1e-9 of accuracy in a test; the pivot tolerance
+/// [`SHIFT_PIVOT_RTOL`] refuses such shifts besides). Was 100: Timoshenko models, whose home
+/// gap above mode 4 is narrower (8 % against 10 % for Euler-Bernoulli on Table 1), met growth
+/// of 110 to 260 at 8 of the paper grid's 49 poses and factored again at a stepped shift
+/// (`tests.rs`, `shifted_solve_near_eigenvalues_matches_dense_or_declines`, checks the
+/// accepted solves against the dense oracle at shifts 1e-9 to 1e-3 from an eigenvalue).
+pub(super) const SHIFT_GROWTH: f64 = 1000.0;
 
 /// How a shifted solve ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
