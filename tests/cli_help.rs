@@ -323,3 +323,51 @@ fn modes_of_a_report_takes_its_optimum() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("has no optimum"));
 }
+
+/// Each solvers study writes its headline table beside its report folder, at
+/// `reports/<study>.md`, linking its own folder: two solvers studies (`solvers` and
+/// `solvers-real`) no longer overwrite each other's `reports/solvers.md` (where the last one
+/// run stood, linking the other's folder).
+#[test]
+fn a_solvers_study_writes_its_own_headline_table() {
+    let dir = tmp("solvers-headline");
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = r#"
+[study]
+name = "tiny-solvers"
+kind = "solvers"
+seed = 1
+[workspace]
+type = "cone"
+tilt_max_deg = 20.0
+grid = 3
+[optimise]
+mass_max_kg = 22.318
+[optimise.variables]
+"a_post.w" = { lower = 0.018, upper = 0.072 }
+"b_long.h" = { lower = 0.0165, upper = 0.066 }
+[solvers]
+solvers = ["trust-region", "nelder-mead"]
+seeds = [1, 2]
+budget = 8
+"#;
+    std::fs::write(dir.join("tiny-solvers.toml"), study).unwrap();
+    let out = kedopt()
+        .current_dir(&dir)
+        .args(["run", "tiny-solvers.toml"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("reports").join("tiny-solvers.md")).unwrap();
+    assert!(md.starts_with("# Solvers on `tiny-solvers`"), "{md}");
+    assert!(
+        md.contains("[tiny-solvers/report.md](tiny-solvers/report.md)"),
+        "{md}"
+    );
+    assert!(md.contains("| `trust-region` |"), "{md}");
+    assert!(!dir.join("reports").join("solvers.md").exists());
+}

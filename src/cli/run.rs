@@ -94,7 +94,7 @@ pub fn run(
                 .map_err(|e| CliError::Runtime(format!("cannot write {}: {e}", dir.display())))?;
             eprintln!("wrote {}", dir.display());
             headline(&dir, &explain::headline_solvers(&f.results));
-            // The headline table also stands at reports/solvers.md.
+            // The headline table also stands at reports/<study>.md.
             if dir == Path::new("reports").join(study.name()) {
                 write_solvers_headline(&f.results)?;
             }
@@ -125,7 +125,9 @@ fn finished<R>(dir: &Path, study: &Study, f: &Finished<R>) -> Result<(), CliErro
     Ok(())
 }
 
-/// The headline table of a solvers report, at reports/solvers.md.
+/// The headline table of a solvers report, at `reports/<study>.md` beside its folder
+/// (`reports/solvers.md` for `studies/solvers.toml`; each solvers study its own, so that one
+/// does not overwrite another's).
 fn write_solvers_headline(r: &crate::results::SolversResults) -> Result<(), CliError> {
     let made_by = match &r.peers {
         Some(p) => format!(
@@ -134,13 +136,16 @@ fn write_solvers_headline(r: &crate::results::SolversResults) -> Result<(), CliE
         ),
         None => format!("Made by `kedopt run {}`.", r.provenance.study_file),
     };
+    let name = &r.provenance.study;
     let md = format!(
-        "# Solvers on `{}`\n\n{made_by} See [solvers/report.md](solvers/report.md) for every run and the plot.\n\n{}",
-        r.provenance.study,
+        "# Solvers on `{name}`\n\n{made_by} See [{name}/report.md]({name}/report.md) for every run and the plot.\n\n{}",
         render::solvers_table_md(r)
     );
-    write_atomic(&Path::new("reports").join("solvers.md"), md.as_bytes())
-        .map_err(|e| CliError::Runtime(e.to_string()))
+    write_atomic(
+        &Path::new("reports").join(format!("{name}.md")),
+        md.as_bytes(),
+    )
+    .map_err(|e| CliError::Runtime(e.to_string()))
 }
 
 /// `kedopt report DIR`: re-render report.md and the plots from results.json, no model runs.
