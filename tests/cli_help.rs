@@ -330,8 +330,6 @@ fn modes_of_a_report_takes_its_optimum() {
 /// run stood, linking the other's folder).
 #[test]
 fn a_solvers_study_writes_its_own_headline_table() {
-    let dir = tmp("solvers-headline");
-    std::fs::create_dir_all(&dir).unwrap();
     let study = r#"
 [study]
 name = "tiny-solvers"
@@ -351,17 +349,7 @@ solvers = ["trust-region", "nelder-mead"]
 seeds = [1, 2]
 budget = 8
 "#;
-    std::fs::write(dir.join("tiny-solvers.toml"), study).unwrap();
-    let out = kedopt()
-        .current_dir(&dir)
-        .args(["run", "tiny-solvers.toml"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let dir = common::run_study_in_place("tiny-solvers", study);
     let md = std::fs::read_to_string(dir.join("reports").join("tiny-solvers.md")).unwrap();
     assert!(md.starts_with("# Solvers on `tiny-solvers`"), "{md}");
     assert!(

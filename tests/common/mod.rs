@@ -105,25 +105,49 @@ pub fn tmp(name: &str) -> std::path::PathBuf {
     d
 }
 
-/// Write `toml` as `<name>.toml` in a fresh temporary folder and `kedopt run` it into `out`
-/// there: the folder (the study file's, for more commands) and the report's Markdown.
-pub fn run_study_text(name: &str, toml: &str) -> (std::path::PathBuf, String) {
+/// `toml` written as `<name>.toml` in a fresh temporary folder: the folder and the file.
+fn study_in_tmp(name: &str, toml: &str) -> (std::path::PathBuf, std::path::PathBuf) {
     let dir = tmp(name);
     std::fs::create_dir_all(&dir).unwrap();
     let study = dir.join(format!("{name}.toml"));
     std::fs::write(&study, toml).unwrap();
-    let out = kedopt()
-        .args(["run", study.to_str().unwrap(), "-o"])
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
+    (dir, study)
+}
+
+/// Run `cmd`, which must succeed (its stderr shown if it does not).
+fn succeeds(cmd: &mut std::process::Command) {
+    let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// Write `toml` as `<name>.toml` in a fresh temporary folder and `kedopt run` it into `out`
+/// there: the folder (the study file's, for more commands) and the report's Markdown.
+pub fn run_study_text(name: &str, toml: &str) -> (std::path::PathBuf, String) {
+    let (dir, study) = study_in_tmp(name, toml);
+    succeeds(
+        kedopt()
+            .args(["run", study.to_str().unwrap(), "-o"])
+            .arg(dir.join("out")),
+    );
     let md = std::fs::read_to_string(dir.join("out/report.md")).unwrap();
     (dir, md)
+}
+
+/// Write `toml` as `<name>.toml` in a fresh temporary folder and `kedopt run <name>.toml` from
+/// there, as a user would, so that the report goes where it does by default
+/// (`reports/<study>/` in that folder): the folder.
+pub fn run_study_in_place(name: &str, toml: &str) -> std::path::PathBuf {
+    let (dir, _) = study_in_tmp(name, toml);
+    succeeds(
+        kedopt()
+            .current_dir(&dir)
+            .args(["run", &format!("{name}.toml")]),
+    );
+    dir
 }
 
 /// The study text `src`, as file `bad.toml`, is refused with the file and `key` named.
