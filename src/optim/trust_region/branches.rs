@@ -17,7 +17,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::model::{Kkt, Quadratic};
-use super::{Models, YPoint};
+use super::YPoint;
 use nalgebra::{DMatrix, DVector};
 
 /// Weights of points at displacements `delta`: 1 / (1 + (|delta| / radius)^2).
@@ -352,9 +352,16 @@ pub fn keep_prior_sides(prior: &[f64], gap: &[f64], fitted: &[f64]) -> Vec<f64> 
         .collect()
 }
 
-/// A pose's modelled pair: the pose, its signed gap at the set's points, and the previous
-/// models of its sum and signed gap moved to this centre.
-pub(super) type PairFit = (usize, Vec<f64>, Option<(Quadratic, Quadratic)>);
+/// A pose's modelled pair: the pose and its signed gap at the set's points.
+pub(super) type PairFit = (usize, Vec<f64>);
+
+/// A pose's previous signed gap, moved to this centre: the model and its values at the
+/// set's points ([`Kkt::values_at_points`]).
+#[derive(Clone, Debug)]
+pub(super) struct PriorGap<'a> {
+    pub(super) model: &'a Quadratic,
+    pub(super) at_points: Vec<f64>,
+}
 
 /// The sides of every pose's signed gap at the points of the set `y` about its point `centre`
 /// (`delta`: the points less the centre, `radius`: the farthest), for
@@ -362,12 +369,13 @@ pub(super) type PairFit = (usize, Vec<f64>, Option<(Quadratic, Quadratic)>);
 /// their curvature in memory when it comes to a crossing); only the candidates' sides are
 /// fitted, the others keep the previous model's sides. `old`: the previous models with the
 /// shift of the centre since. Also which poses are candidates (near a crossing).
+/// `prev`: per pose, its previous signed gap where it had one.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pair_sides(
     y: &[YPoint],
     centre: usize,
     kkt: &Kkt,
-    old: Option<(&Models, &[f64])>,
+    prev: &[Option<PriorGap>],
     delta: &[Vec<f64>],
     radius: f64,
     mode_gap: f64,
@@ -423,39 +431,32 @@ pub(super) fn pair_sides(
                 .iter()
                 .map(|q| (q.second[p] - q.vals[p]).max(0.0))
                 .collect();
-            let prev = old.and_then(|(o, shift)| {
-                o.pair[p]
-                    .as_ref()
-                    .map(|(sq, lq)| (sq.shifted(shift), lq.shifted(shift)))
-            });
             // the previous signed gap at the points (moved to this centre)
-            let prior: Option<Vec<f64>> = prev
-                .as_ref()
-                .map(|(_, lq)| delta.iter().map(|d| lq.value(d)).collect());
+            let prior: Option<&Vec<f64>> = prev[p].as_ref().map(|g| &g.at_points);
             let Some(j) = slot[p] else {
                 // far from any crossing: the sides the previous model gave, or all on
                 // the centre's
                 let plus = vec![1.0; m];
-                let signs = match &prior {
+                let signs = match prior {
                     Some(prior) => keep_prior_sides(prior, &gap, &plus),
                     None => plus,
                 };
                 let signed: Vec<f64> = (0..m).map(|k| signs[k] * gap[k]).collect();
-                return (p, signed, prev);
+                return (p, signed);
             };
             // warm start: where the previous signed gap (moved to this centre) still
             // explains every point's gap to within a fifth, its sides are the fit's
             // answer and no fit is needed
-            if let Some(prior) = &prior {
+            if let Some(prior) = prior {
                 if prior_explains(prior, &gap) {
                     let signed: Vec<f64> = (0..m)
                         .map(|k| if prior[k] < 0.0 { -gap[k] } else { gap[k] })
                         .collect();
-                    return (p, signed, prev);
+                    return (p, signed);
                 }
             }
             let mut hints: Vec<Vec<f64>> = Vec::new();
-            if let Some((_, lq)) = &prev {
+            if let Some(PriorGap { model: lq, .. }) = &prev[p] {
                 // the fit puts the centre on the positive side
                 let sign = if lq.c < 0.0 { -1.0 } else { 1.0 };
                 hints.push(lq.g.iter().map(|v| sign * v).collect());
@@ -478,13 +479,13 @@ pub(super) fn pair_sides(
             // on the solvers study's five starts, point-by-point sides took a median
             // 169 evaluations to 99 % of the optimum, the whole-set flip 119.
             let mut signed: Vec<f64> = (0..m).map(|k| fitted[k] * gap[k]).collect();
-            if let Some(prior) = &prior {
+            if let Some(prior) = prior {
                 let agree: f64 = (0..m).map(|k| prior[k] * signed[k]).sum();
                 if agree < 0.0 {
                     signed.iter_mut().for_each(|v| *v = -*v);
                 }
             }
-            (p, signed, prev)
+            (p, signed)
         })
         .collect();
     (paired, crossing)

@@ -596,23 +596,6 @@ impl<'e, 'p> RunState<'e, 'p> {
             .map(|d| d.iter().map(|x| x * x).sum::<f64>().sqrt())
             .fold(0.0f64, f64::max)
             .max(1e-12);
-        // per pose: signed gaps at the points, and the old models about this base. Every
-        // pose's sum and signed gap are modelled (so that a pose has their curvature in
-        // memory when it comes to a crossing); only the candidates' sides are fitted.
-        let (paired, crossing) = if can_pair {
-            branches::pair_sides(
-                y,
-                centre,
-                &kkt,
-                old.zip(shift.as_deref()),
-                &delta,
-                radius,
-                self.s.mode_gap,
-                self.agg == Aggregate::Mean,
-            )
-        } else {
-            (vec![], vec![false; npose])
-        };
         // the constraints' models, where every point has the same count of them
         let ncons = y[centre].cons.len();
         let ncons = if y.iter().all(|p| p.cons.len() == ncons) {
@@ -620,28 +603,24 @@ impl<'e, 'p> RunState<'e, 'p> {
         } else {
             0
         };
-        let vals: Vec<Vec<f64>> = (0..m)
-            .map(|k| {
-                let mut v = y[k].vals.clone();
-                for (p, signed, _) in &paired {
-                    v.push(y[k].vals[*p] + y[k].second[*p]);
-                    v.push(signed[k]);
-                }
-                v.extend_from_slice(&y[k].cons[..ncons]);
-                v
-            })
-            .collect();
+        // The old models moved to this base, in the order of the fitted quantities: every
+        // pose's value, then (with pairs) every pose's sum and signed gap, then the
+        // constraints; and their values at the set's points, in one batch of matrix
+        // products (the least-change fit needs them, and the branch sides need the old
+        // signed gaps).
         let old_all: Option<Vec<Quadratic>> = old.zip(shift.as_ref()).map(|(o, shift)| {
             let mut all: Vec<Quadratic> = o.f.iter().map(|q| q.shifted(shift)).collect();
-            for (_, _, prev) in &paired {
-                match prev {
-                    Some((sq, lq)) => {
-                        all.push(sq.clone());
-                        all.push(lq.clone());
-                    }
-                    None => {
-                        all.push(Quadratic::zero(n));
-                        all.push(Quadratic::zero(n));
+            if can_pair {
+                for p in 0..npose {
+                    match o.pair[p].as_ref() {
+                        Some((sq, lq)) => {
+                            all.push(sq.shifted(shift));
+                            all.push(lq.shifted(shift));
+                        }
+                        None => {
+                            all.push(Quadratic::zero(n));
+                            all.push(Quadratic::zero(n));
+                        }
                     }
                 }
             }
@@ -653,7 +632,51 @@ impl<'e, 'p> RunState<'e, 'p> {
             }
             all
         });
-        let mut all = kkt.fit(&vals, old_all.as_deref());
+        let at = old_all.as_deref().map(|o| kkt.values_at_points(o));
+        // per pose: signed gaps at the points. Every pose's sum and signed gap are modelled
+        // (so that a pose has their curvature in memory when it comes to a crossing); only
+        // the candidates' sides are fitted.
+        let (paired, crossing) = if can_pair {
+            let prev_gap: Vec<Option<branches::PriorGap>> = match (old, &old_all, &at) {
+                (Some(o), Some(all), Some(at)) => (0..npose)
+                    .map(|p| {
+                        let col = npose + 2 * p + 1;
+                        o.pair[p].as_ref().map(|_| branches::PriorGap {
+                            model: &all[col],
+                            at_points: at.column(col).iter().copied().collect(),
+                        })
+                    })
+                    .collect(),
+                _ => vec![None; npose],
+            };
+            branches::pair_sides(
+                y,
+                centre,
+                &kkt,
+                &prev_gap,
+                &delta,
+                radius,
+                self.s.mode_gap,
+                self.agg == Aggregate::Mean,
+            )
+        } else {
+            (vec![], vec![false; npose])
+        };
+        let vals: Vec<Vec<f64>> = (0..m)
+            .map(|k| {
+                let mut v = y[k].vals.clone();
+                for (p, signed) in &paired {
+                    v.push(y[k].vals[*p] + y[k].second[*p]);
+                    v.push(signed[k]);
+                }
+                v.extend_from_slice(&y[k].cons[..ncons]);
+                v
+            })
+            .collect();
+        let mut all = match (&old_all, &at) {
+            (Some(o), Some(at)) => kkt.fit_with_values_at_points(&vals, o, at),
+            _ => kkt.fit(&vals, None),
+        };
         if all
             .iter()
             .any(|q| !q.c.is_finite() || q.g.iter().any(|v| !v.is_finite()))
@@ -664,7 +687,7 @@ impl<'e, 'p> RunState<'e, 'p> {
         let cons = all.split_off(all.len() - ncons);
         let extra = all.split_off(npose);
         let mut pair: Vec<Option<(Quadratic, Quadratic)>> = vec![None; npose];
-        for (j, (p, _, _)) in paired.iter().enumerate() {
+        for (j, (p, _)) in paired.iter().enumerate() {
             pair[*p] = Some((extra[2 * j].clone(), extra[2 * j + 1].clone()));
         }
         (

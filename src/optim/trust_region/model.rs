@@ -254,8 +254,31 @@ impl Kkt {
     /// `old[p]` (about this base) is the previous model, `None` for the minimum Frobenius
     /// norm model itself. Every returned model interpolates its pose's values.
     pub fn fit(&self, values: &[Vec<f64>], old: Option<&[Quadratic]>) -> Vec<Quadratic> {
-        let npose = values.first().map_or(0, |v| v.len());
         let ss = self.outer_products();
+        let at = old.map(|o| self.values_at_points_with(&ss, o));
+        self.fit_given(&ss, values, old.zip(at.as_ref()))
+    }
+
+    /// [`Kkt::fit`] with the old models' values at the points already known
+    /// ([`Kkt::values_at_points`]; the same bits as computing them here).
+    pub fn fit_with_values_at_points(
+        &self,
+        values: &[Vec<f64>],
+        old: &[Quadratic],
+        at: &DMatrix<f64>,
+    ) -> Vec<Quadratic> {
+        let ss = self.outer_products();
+        self.fit_given(&ss, values, Some((old, at)))
+    }
+
+    fn fit_given(
+        &self,
+        ss: &DMatrix<f64>,
+        values: &[Vec<f64>],
+        old: Option<(&[Quadratic], &DMatrix<f64>)>,
+    ) -> Vec<Quadratic> {
+        let npose = values.first().map_or(0, |v| v.len());
+        let upper = self.upper_products(ss);
         // The poses' models are independent: two halves on two threads. A product's entry
         // sums over the same inner index in the same order whatever the other dimension's
         // extent (matrixmultiply blocks only the inner one by its own size), so the halves
@@ -263,14 +286,65 @@ impl Kkt {
         if npose >= FIT_SPLIT {
             let mid = npose / 2;
             let (mut a, b) = rayon::join(
-                || self.fit_poses(&ss, values, old, 0..mid),
-                || self.fit_poses(&ss, values, old, mid..npose),
+                || self.fit_poses(&upper, values, old, 0..mid),
+                || self.fit_poses(&upper, values, old, mid..npose),
             );
             a.extend(b);
             a
         } else {
-            self.fit_poses(&ss, values, old, 0..npose)
+            self.fit_poses(&upper, values, old, 0..npose)
         }
+    }
+
+    /// The values of the quadratics `q` (about this base) at the set's points, one column
+    /// each (m x q.len()): `c + g'd_k + d_k' H d_k / 2` with d_k = scale s_k, as matrix
+    /// products over all of them (in two halves on two threads from [`FIT_SPLIT`] columns;
+    /// the same bits, as in [`Kkt::fit`]).
+    pub fn values_at_points(&self, q: &[Quadratic]) -> DMatrix<f64> {
+        self.values_at_points_with(&self.outer_products(), q)
+    }
+
+    fn values_at_points_with(&self, ss: &DMatrix<f64>, q: &[Quadratic]) -> DMatrix<f64> {
+        if q.len() >= FIT_SPLIT {
+            let mid = q.len() / 2;
+            let (a, b) = rayon::join(
+                || self.values_of(ss, &q[..mid]),
+                || self.values_of(ss, &q[mid..]),
+            );
+            let mut out = DMatrix::<f64>::zeros(self.m, q.len());
+            out.columns_mut(0, mid).copy_from(&a);
+            out.columns_mut(mid, q.len() - mid).copy_from(&b);
+            out
+        } else {
+            self.values_of(ss, q)
+        }
+    }
+
+    fn values_of(&self, ss: &DMatrix<f64>, o: &[Quadratic]) -> DMatrix<f64> {
+        let (n, m) = (self.n, self.m);
+        let nn = n * n;
+        let np = o.len();
+        // q(d_k) = c + g'd_k + d_k' H d_k / 2 with d_k = scale s_k
+        let sc = self.scale;
+        let mut g = DMatrix::<f64>::zeros(n, np);
+        let mut h = DMatrix::<f64>::zeros(nn, np);
+        for (p, q) in o.iter().enumerate() {
+            for i in 0..n {
+                g[(i, p)] = q.g[i];
+            }
+            for (r, v) in q.h.iter().enumerate() {
+                h[(r, p)] = *v;
+            }
+        }
+        let lin = &self.s * g * sc;
+        let quad = ss * h * (0.5 * sc * sc);
+        let mut out = DMatrix::<f64>::zeros(m, np);
+        for k in 0..m {
+            for p in 0..np {
+                out[(k, p)] = o[p].c + lin[(k, p)] + quad[(k, p)];
+            }
+        }
+        out
     }
 
     /// vec(s_k s_k'), one row per point (the scaled displacements): the old models'
@@ -290,12 +364,30 @@ impl Kkt {
         ss
     }
 
-    /// [`Kkt::fit`] for the poses in `poses` (`ss`: [`Kkt::outer_products`]).
+    /// The columns of `ss` ([`Kkt::outer_products`]) of the upper triangle, (i, j >= i) row
+    /// by row. Column (i, j) of `ss` is s_i s_j and column (j, i) is s_j s_i, the same bits,
+    /// so a product with these columns gives each Hessian entry once, with the bits the full
+    /// product gives both (`ssu` serves the corrections' Hessians, half the work).
+    fn upper_products(&self, ss: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = self.n;
+        let mut u = DMatrix::<f64>::zeros(self.m, n * (n + 1) / 2);
+        let mut c = 0;
+        for i in 0..n {
+            for j in i..n {
+                u.set_column(c, &ss.column(i * n + j));
+                c += 1;
+            }
+        }
+        u
+    }
+
+    /// [`Kkt::fit`] for the poses in `poses` (`upper`: [`Kkt::upper_products`]; `old`: the
+    /// old models and their values at the points).
     fn fit_poses(
         &self,
-        ss: &DMatrix<f64>,
+        upper: &DMatrix<f64>,
         values: &[Vec<f64>],
-        old: Option<&[Quadratic]>,
+        old: Option<(&[Quadratic], &DMatrix<f64>)>,
         poses: std::ops::Range<usize>,
     ) -> Vec<Quadratic> {
         let (n, m) = (self.n, self.m);
@@ -307,38 +399,34 @@ impl Kkt {
                 rhs[(k, p)] = values[k][p0 + p];
             }
         }
-        let old = old.map(|o| &o[p0..p0 + np]);
-        if let Some(o) = old {
-            // q_old(d_k) = c + g'd_k + d_k' H d_k / 2 with d_k = scale s_k
-            let sc = self.scale;
-            let mut g = DMatrix::<f64>::zeros(n, np);
-            let mut h = DMatrix::<f64>::zeros(nn, np);
-            for (p, q) in o.iter().enumerate() {
-                for i in 0..n {
-                    g[(i, p)] = q.g[i];
-                }
-                for (r, v) in q.h.iter().enumerate() {
-                    h[(r, p)] = *v;
-                }
-            }
-            let lin = &self.s * g * sc;
-            let quad = ss * h * (0.5 * sc * sc);
+        if let Some((_, at)) = old {
             for k in 0..m {
                 for p in 0..np {
-                    rhs[(k, p)] -= o[p].c + lin[(k, p)] + quad[(k, p)];
+                    rhs[(k, p)] -= at[(k, p0 + p)];
                 }
             }
         }
+        let old = old.map(|(o, _)| &o[p0..p0 + np]);
         let coef = self.winv.columns(0, m) * rhs;
         // H_p = S' diag(lambda_p) S / scale^2, all poses at once
         let lam = coef.rows(0, m).transpose() * (1.0 / (self.scale * self.scale));
-        let hs = lam * ss;
+        let hs = lam * upper;
         (0..np)
             .map(|p| {
+                let mut h = vec![0.0; nn];
+                let mut c = 0;
+                for i in 0..n {
+                    for j in i..n {
+                        let v = hs[(p, c)];
+                        h[i * n + j] = v;
+                        h[j * n + i] = v;
+                        c += 1;
+                    }
+                }
                 let mut q = Quadratic {
                     c: coef[(m, p)],
                     g: (0..n).map(|i| coef[(m + 1 + i, p)] / self.scale).collect(),
-                    h: (0..nn).map(|r| hs[(p, r)]).collect(),
+                    h,
                 };
                 if let Some(o) = old {
                     q.c += o[p].c;
@@ -473,9 +561,66 @@ mod tests {
             let olds: Vec<Quadratic> = (0..npose).map(|p| full_quadratic(n, p % 7)).collect();
             for old in [None, Some(&olds[..])] {
                 let split = pool.install(|| kkt.fit(&vals, old));
-                let whole = kkt.fit_poses(&kkt.outer_products(), &vals, old, 0..npose);
+                let ss = kkt.outer_products();
+                let at = old.map(|o| kkt.values_at_points(o));
+                let whole = kkt.fit_poses(
+                    &kkt.upper_products(&ss),
+                    &vals,
+                    old.zip(at.as_ref()),
+                    0..npose,
+                );
                 assert_eq!(split.len(), npose);
                 assert_eq!(bits(&split), bits(&whole), "{npose} poses");
+            }
+        }
+    }
+
+    /// Self-consistency (the formula before the upper triangle was used): the Hessians of a
+    /// fit, each entry computed once from the upper triangle's columns, have the bits of the
+    /// full product `S' diag(lambda) S` over all n^2 columns, for one pose (nalgebra's
+    /// vector path), a few, and 49; and the old models' values at the points agree with
+    /// [`Quadratic::value`] to rounding.
+    #[test]
+    fn upper_triangle_hessians_have_the_bits_of_the_full_product() {
+        let n = 17;
+        let m = 2 * n + 1;
+        let (base, pts) = random_points(n, m, 11);
+        let kkt = Kkt::new(&pts, &base).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for npose in [1, 5, 49] {
+            let vals: Vec<Vec<f64>> = (0..m)
+                .map(|_| (0..npose).map(|_| rng.random::<f64>() * 10.0).collect())
+                .collect();
+            let fit = kkt.fit(&vals, None);
+            let mut rhs = DMatrix::<f64>::zeros(m, npose);
+            for k in 0..m {
+                for p in 0..npose {
+                    rhs[(k, p)] = vals[k][p];
+                }
+            }
+            let coef = kkt.winv.columns(0, m) * rhs;
+            let lam = coef.rows(0, m).transpose() * (1.0 / (kkt.scale * kkt.scale));
+            let full = lam * kkt.outer_products();
+            for (p, q) in fit.iter().enumerate() {
+                for r in 0..n * n {
+                    assert_eq!(
+                        q.h[r].to_bits(),
+                        full[(p, r)].to_bits(),
+                        "{npose} poses, pose {p}, entry {r}"
+                    );
+                }
+            }
+            let at = kkt.values_at_points(&fit);
+            for (p, q) in fit.iter().enumerate() {
+                for (k, y) in pts.iter().enumerate() {
+                    let d: Vec<f64> = (0..n).map(|i| y[i] - base[i]).collect();
+                    let v = q.value(&d);
+                    assert!(
+                        (at[(k, p)] - v).abs() <= 1e-12 * (1.0 + v.abs()),
+                        "{} vs {v}",
+                        at[(k, p)]
+                    );
+                }
             }
         }
     }
