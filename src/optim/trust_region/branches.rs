@@ -367,9 +367,9 @@ pub(super) struct PriorGap<'a> {
 /// (`delta`: the points less the centre, `radius`: the farthest), for
 /// [`super::RunState::fit`]: every pose's sum and signed gap are modelled (so that a pose has
 /// their curvature in memory when it comes to a crossing); only the candidates' sides are
-/// fitted, the others keep the previous model's sides. `old`: the previous models with the
-/// shift of the centre since. Also which poses are candidates (near a crossing).
-/// `prev`: per pose, its previous signed gap where it had one.
+/// fitted, the others keep the previous model's sides. `prev`: per pose, its previous signed
+/// gap moved to this centre, where it had one. Also which poses are candidates (near a
+/// crossing).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pair_sides(
     y: &[YPoint],
