@@ -115,6 +115,10 @@ pub struct Kkt {
     s: DMatrix<f64>,
     /// H = W^-1, (m + n + 1) square.
     winv: DMatrix<f64>,
+    /// vec(s_k s_k') ([`Kkt::outer_products`]) and its upper triangle's columns
+    /// ([`Kkt::upper_products`]), made once when a fit or the values at the points first
+    /// need them (geometry alone never does).
+    products: std::sync::OnceLock<(DMatrix<f64>, DMatrix<f64>)>,
 }
 
 /// Why a KKT matrix could not be built.
@@ -172,6 +176,7 @@ impl Kkt {
             scale,
             s,
             winv,
+            products: std::sync::OnceLock::new(),
         })
     }
 
@@ -254,9 +259,8 @@ impl Kkt {
     /// `old[p]` (about this base) is the previous model, `None` for the minimum Frobenius
     /// norm model itself. Every returned model interpolates its pose's values.
     pub fn fit(&self, values: &[Vec<f64>], old: Option<&[Quadratic]>) -> Vec<Quadratic> {
-        let ss = self.outer_products();
-        let at = old.map(|o| self.values_at_points_with(&ss, o));
-        self.fit_given(&ss, values, old.zip(at.as_ref()))
+        let at = old.map(|o| self.values_at_points(o));
+        self.fit_given(values, old.zip(at.as_ref()))
     }
 
     /// [`Kkt::fit`] with the old models' values at the points already known
@@ -267,18 +271,25 @@ impl Kkt {
         old: &[Quadratic],
         at: &DMatrix<f64>,
     ) -> Vec<Quadratic> {
-        let ss = self.outer_products();
-        self.fit_given(&ss, values, Some((old, at)))
+        self.fit_given(values, Some((old, at)))
+    }
+
+    /// The outer products and their upper triangle (the field `products`).
+    fn products(&self) -> &(DMatrix<f64>, DMatrix<f64>) {
+        self.products.get_or_init(|| {
+            let ss = self.outer_products();
+            let upper = self.upper_products(&ss);
+            (ss, upper)
+        })
     }
 
     fn fit_given(
         &self,
-        ss: &DMatrix<f64>,
         values: &[Vec<f64>],
         old: Option<(&[Quadratic], &DMatrix<f64>)>,
     ) -> Vec<Quadratic> {
         let npose = values.first().map_or(0, |v| v.len());
-        let upper = self.upper_products(ss);
+        let upper = &self.products().1;
         // The poses' models are independent: two halves on two threads. A product's entry
         // sums over the same inner index in the same order whatever the other dimension's
         // extent (matrixmultiply blocks only the inner one by its own size), so the halves
@@ -286,13 +297,13 @@ impl Kkt {
         if npose >= FIT_SPLIT {
             let mid = npose / 2;
             let (mut a, b) = rayon::join(
-                || self.fit_poses(&upper, values, old, 0..mid),
-                || self.fit_poses(&upper, values, old, mid..npose),
+                || self.fit_poses(upper, values, old, 0..mid),
+                || self.fit_poses(upper, values, old, mid..npose),
             );
             a.extend(b);
             a
         } else {
-            self.fit_poses(&upper, values, old, 0..npose)
+            self.fit_poses(upper, values, old, 0..npose)
         }
     }
 
@@ -301,10 +312,7 @@ impl Kkt {
     /// products over all of them (in two halves on two threads from [`FIT_SPLIT`] columns;
     /// the same bits, as in [`Kkt::fit`]).
     pub fn values_at_points(&self, q: &[Quadratic]) -> DMatrix<f64> {
-        self.values_at_points_with(&self.outer_products(), q)
-    }
-
-    fn values_at_points_with(&self, ss: &DMatrix<f64>, q: &[Quadratic]) -> DMatrix<f64> {
+        let ss = &self.products().0;
         if q.len() >= FIT_SPLIT {
             let mid = q.len() / 2;
             let (a, b) = rayon::join(
@@ -367,7 +375,7 @@ impl Kkt {
     /// The columns of `ss` ([`Kkt::outer_products`]) of the upper triangle, (i, j >= i) row
     /// by row. Column (i, j) of `ss` is s_i s_j and column (j, i) is s_j s_i, the same bits,
     /// so a product with these columns gives each Hessian entry once, with the bits the full
-    /// product gives both (`ssu` serves the corrections' Hessians, half the work).
+    /// product gives both (the corrections' Hessians in half the work).
     fn upper_products(&self, ss: &DMatrix<f64>) -> DMatrix<f64> {
         let n = self.n;
         let mut u = DMatrix::<f64>::zeros(self.m, n * (n + 1) / 2);
@@ -561,14 +569,8 @@ mod tests {
             let olds: Vec<Quadratic> = (0..npose).map(|p| full_quadratic(n, p % 7)).collect();
             for old in [None, Some(&olds[..])] {
                 let split = pool.install(|| kkt.fit(&vals, old));
-                let ss = kkt.outer_products();
                 let at = old.map(|o| kkt.values_at_points(o));
-                let whole = kkt.fit_poses(
-                    &kkt.upper_products(&ss),
-                    &vals,
-                    old.zip(at.as_ref()),
-                    0..npose,
-                );
+                let whole = kkt.fit_poses(&kkt.products().1, &vals, old.zip(at.as_ref()), 0..npose);
                 assert_eq!(split.len(), npose);
                 assert_eq!(bits(&split), bits(&whole), "{npose} poses");
             }
