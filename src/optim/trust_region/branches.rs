@@ -356,11 +356,11 @@ pub fn keep_prior_sides(prior: &[f64], gap: &[f64], fitted: &[f64]) -> Vec<f64> 
 pub(super) type PairFit = (usize, Vec<f64>);
 
 /// A pose's previous signed gap, moved to this centre: the model and its values at the
-/// set's points ([`Kkt::values_at_points`]).
+/// set's points (its column of [`Kkt::values_at_points`]).
 #[derive(Clone, Debug)]
 pub(super) struct PriorGap<'a> {
     pub(super) model: &'a Quadratic,
-    pub(super) at_points: Vec<f64>,
+    pub(super) at_points: &'a [f64],
 }
 
 /// The sides of every pose's signed gap at the points of the set `y` about its point `centre`
@@ -432,7 +432,7 @@ pub(super) fn pair_sides(
                 .map(|q| (q.second[p] - q.vals[p]).max(0.0))
                 .collect();
             // the previous signed gap at the points (moved to this centre)
-            let prior: Option<&Vec<f64>> = prev[p].as_ref().map(|g| &g.at_points);
+            let prior: Option<&[f64]> = prev[p].as_ref().map(|g| g.at_points);
             let Some(j) = slot[p] else {
                 // far from any crossing: the sides the previous model gave, or all on
                 // the centre's
