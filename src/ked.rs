@@ -178,6 +178,8 @@ pub struct ClearanceConstraint {
     violations: Mutex<ViolationMemo>,
     /// The rows' members ([`members_of`]) for the rows learnt so far (their count).
     row_members: Mutex<(usize, Arc<Vec<usize>>)>,
+    /// The row evaluations' workspace ([`RowScratch`]), kept from call to call.
+    row_scratch: Mutex<Option<RowScratch>>,
     /// What the constraint has cost: workspace searches and their nanoseconds, row
     /// evaluations and theirs ([`ClearanceConstraint::cost`]).
     /// (shared with its fresh copies: a study's cost adds up over its runs)
@@ -185,6 +187,26 @@ pub struct ClearanceConstraint {
 }
 
 type RowMemo = (Vec<u64>, bool, usize, Vec<ExplicitRow>);
+
+/// What one evaluation of the rows ([`ClearanceConstraint::rows`]) works in, kept from call to
+/// call: the solids whose rows' members are set to each design in turn (and a second set for
+/// the one-sided steps), and the per-row buffers. Only the members of the rows are ever read
+/// from either set, and each call sets them first.
+#[derive(Debug)]
+struct RowScratch {
+    solids: Solids,
+    stepped: Solids,
+    /// Per row: its value (an image's is its original's), and for an original computed
+    /// with slopes, its boxes at the design and where its clearance is realised.
+    values: Vec<Option<f64>>,
+    found: Vec<
+        Option<(
+            crate::geometry::Contact,
+            crate::geometry::Obb,
+            crate::geometry::Obb,
+        )>,
+    >,
+}
 /// The violation tests' scans ([`ClearanceConstraint::first_violation`]) for the rows learnt
 /// so far.
 #[derive(Debug, Default)]
@@ -302,6 +324,7 @@ impl ClearanceConstraint {
             row_memo: Mutex::new(Default::default()),
             violations: Mutex::new(Default::default()),
             row_members: Mutex::new(Default::default()),
+            row_scratch: Mutex::new(None),
             spent: Default::default(),
         }
     }
@@ -323,6 +346,7 @@ impl ClearanceConstraint {
             row_memo: Mutex::new(Default::default()),
             violations: Mutex::new(Default::default()),
             row_members: Mutex::new(Default::default()),
+            row_scratch: Mutex::new(None),
             spent: self.spent.clone(),
         }
     }
@@ -647,10 +671,22 @@ impl ClearanceConstraint {
         if crit.is_empty() {
             return vec![];
         }
+        let mut guard = self.row_scratch.lock().expect("row scratch");
+        let RowScratch {
+            solids,
+            stepped: sp,
+            values,
+            found,
+        } = guard.get_or_insert_with(|| RowScratch {
+            solids: self.scratch.clone(),
+            stepped: self.scratch.clone(),
+            values: Vec::new(),
+            found: Vec::new(),
+        });
         // only the rows' members are built
-        let solids = self
-            .scratch
-            .with_members_of(design, &self.row_members(&crit));
+        let members = self.row_members(&crit);
+        solids.set_members_of(design, &members);
+        let solids = &*solids;
         // the rows near activity: a row's exact value is computed only below the band (an
         // image's is its original's); the solver's linearisation keeps only the rows within
         // the narrower gradient band, so the distances are cut off there
@@ -662,17 +698,19 @@ impl ClearanceConstraint {
                 s.member_turned(r.pair.1, ra, rb),
             )
         };
-        let mut values: Vec<Option<f64>> = Vec::with_capacity(crit.len());
+        values.clear();
         // with slopes, where each original's clearance is realised (geometry::Contact), found
-        // with its value: the same distance computation
-        let mut found: Vec<Option<crate::geometry::Contact>> = vec![None; crit.len()];
+        // with its value: the same distance computation (and the row's boxes, which the
+        // slopes start from)
+        found.clear();
+        found.resize(crit.len(), None);
         for (k, r) in crit.iter().enumerate() {
             let c = match r.image_of {
                 Some(i) => values[i],
                 None if gradients => {
-                    let (a, b) = turned(&solids, r);
-                    found[k] = crate::geometry::contact_below(&a, &b, band);
-                    found[k].map(|c| c.distance - self.floor - CLEARANCE_SAFETY)
+                    let (a, b) = turned(solids, r);
+                    found[k] = crate::geometry::contact_below(&a, &b, band).map(|c| (c, a, b));
+                    found[k].map(|(c, ..)| c.distance - self.floor - CLEARANCE_SAFETY)
                 }
                 None => solids
                     .pair_clearance_turned(r.pair, &r.turns, band)
@@ -720,10 +758,8 @@ impl ClearanceConstraint {
         let contacts: Vec<Base> = originals
             .iter()
             .map(|&n| {
-                let (a, b) = turned(&solids, &crit[live[n].0]);
-                let c = found[live[n].0].expect("a live original's contact was found");
-                let g = c.gap(&a, &b);
-                (c, g, a, b)
+                let (c, a, b) = found[live[n].0].expect("a live original's contact was found");
+                (c, c.gap(&a, &b), a, b)
             })
             .collect();
         let mut grads = vec![vec![0.0; x.len()]; live.len()];
@@ -739,11 +775,11 @@ impl ClearanceConstraint {
             }
             Arc::clone(&m.as_ref().expect("just set").1)
         };
-        // one scratch design and one scratch set of solids serve every variable: a variable's
+        // one scratch design and the second set of solids serve every variable: a variable's
         // step is undone before the next, and each step rebuilds only the rows' members it
         // moves (the others keep their boxes), put back after
         let mut dp = design.clone();
-        let mut sp = solids.clone();
+        sp.copy_members_from(solids, &members);
         let mut stepped: Vec<usize> = Vec::with_capacity(members.len());
         for i in 0..fields.len() {
             stepped.clear();
@@ -760,7 +796,7 @@ impl ClearanceConstraint {
             // pairs it leaves alone have no slope in it
             let mut moved = [false; 23];
             for &m in &stepped {
-                moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(&solids, m);
+                moved[m] = sp.home()[m] != solids.home()[m] || sp.joint_moved(solids, m);
             }
             for (&n, (c, g, a0, b0)) in originals.iter().zip(&contacts) {
                 let r = &crit[live[n].0];
@@ -780,7 +816,7 @@ impl ClearanceConstraint {
                     grads[n][i] = (c.gap(&a, &b) - g) / h;
                 }
             }
-            sp.copy_members_from(&solids, &stepped);
+            sp.copy_members_from(solids, &stepped);
         }
         // the images' slopes are their originals'
         for n in 0..live.len() {
@@ -1322,5 +1358,54 @@ mod tests {
             }
         }
         assert!(compared > 40, "{compared} slopes compared");
+    }
+
+    /// Self-consistency: the rows (values and slopes) of a constraint whose workspace
+    /// ([`RowScratch`]) is kept from call to call, along a walk of near points as a trust
+    /// region takes them, equal bit for bit those of a constraint whose workspace is new at
+    /// each point (the kept one holds the members of the points before).
+    #[test]
+    fn rows_with_a_kept_workspace_equal_rows_computed_afresh() {
+        use rand::{Rng, SeedableRng};
+        let p = optimise_problem();
+        for name in ["a_base.h", "a_cross.h", "r2", "a_post.w"] {
+            let _ = p.explicit_check(&at_upper(&p, name));
+        }
+        let afresh = p.with_fresh_rows();
+        let crit = Arc::clone(&p.clearance.critical.lock().unwrap());
+        assert!(crit.len() >= 4, "{} rows learnt", crit.len());
+        let fields = p.key_fields().into_owned();
+        let (lo, hi) = (p.lower(), p.upper());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut x = at_upper(&p, "a_base.h");
+        let mut live = 0;
+        for step in 0..100 {
+            for (i, v) in x.iter_mut().enumerate() {
+                let w = 0.01 * (hi[i] - lo[i]);
+                *v = (*v + rng.random_range(-w..w)).clamp(lo[i], hi[i]);
+            }
+            let Some(d) = p.possible_design(&x) else {
+                continue;
+            };
+            for gradients in [true, false] {
+                let (keep, fresh) = (&p.clearance, &afresh.clearance);
+                *fresh.row_scratch.lock().unwrap() = None;
+                let a = keep.rows_inner(Arc::clone(&crit), &x, &d, &fields, gradients);
+                let b = fresh.rows_inner(Arc::clone(&crit), &x, &d, &fields, gradients);
+                assert_eq!(a.len(), b.len(), "step {step}");
+                live += a.len();
+                for (ra, rb) in a.iter().zip(&b) {
+                    assert_eq!(ra.value.to_bits(), rb.value.to_bits(), "step {step}");
+                    assert_eq!(ra.gradient.len(), rb.gradient.len());
+                    for (ga, gb) in ra.gradient.iter().zip(&rb.gradient) {
+                        assert_eq!(ga.to_bits(), gb.to_bits(), "step {step}");
+                    }
+                }
+            }
+        }
+        assert!(
+            live > 100,
+            "{live} live rows compared: the walk stays near activity"
+        );
     }
 }

@@ -78,8 +78,31 @@ pub struct ClearanceSearch {
     /// The largest |theta1|, |theta2| of the sweep's points (bounding how a link's shift
     /// differs between two designs, [`Solids::member_shift`]).
     tilt: [f64; 2],
-    /// The rotations of A and B at every sweep point (computed once).
-    turns: Vec<Turns>,
+    /// The rotations of A and B at every sweep point (computed once), as their sines and
+    /// cosines ([`Trig`]: 32 bytes a point where the two matrices take 144; the sweeps read
+    /// them right after the model's solves have taken the caches).
+    turns: Vec<Trig>,
+}
+
+/// The sines and cosines `[s1, c1, s2, c2]` of theta1 and theta2 at a pose, from which
+/// [`turns_of`] builds the rotations of A and B.
+type Trig = [f64; 4];
+
+/// The sines and cosines of `pose`'s angles ([`Trig`]).
+fn trig(pose: Pose) -> Trig {
+    let ((s1, c1), (s2, c2)) = (pose.theta1.sin_cos(), pose.theta2.sin_cos());
+    [s1, c1, s2, c2]
+}
+
+/// The rotations of A (about x) and B (about y) from their angles' sines and cosines, as
+/// `kinematics::rx` and `ry` build them from the same numbers (bit for bit:
+/// [`Solids::rotations`]).
+#[inline]
+fn turns_of([s1, c1, s2, c2]: Trig) -> Turns {
+    (
+        nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, c1, -s1, 0.0, s1, c1),
+        nalgebra::Matrix3::new(c2, 0.0, s2, 0.0, 1.0, 0.0, -s2, 0.0, c2),
+    )
 }
 
 type Turns = (nalgebra::Matrix3<f64>, nalgebra::Matrix3<f64>);
@@ -112,7 +135,7 @@ type TracedVertices = [Option<[Vector3<f64>; 8]>; 23];
 /// solves between two tests share; the matrices are rebuilt from the same numbers as
 /// `kinematics::rx` and `ry` build them, bit for bit).
 #[derive(Clone, Debug, Default)]
-struct RimTurns(crate::bits::BitsMap<u64, [f64; 4]>);
+struct RimTurns(crate::bits::BitsMap<u64, Trig>);
 
 /// Boundary parameters whose rotations are kept (about 0.3 MB full, with the keys and the
 /// table's spare capacity).
@@ -123,14 +146,11 @@ impl RimTurns {
         if self.0.len() >= RIM_TURNS {
             self.0.clear();
         }
-        let [s1, c1, s2, c2] = *self.0.entry(t.to_bits()).or_insert_with(|| {
-            let pose = rim_pose(space, t);
-            let ((s1, c1), (s2, c2)) = (pose.theta1.sin_cos(), pose.theta2.sin_cos());
-            [s1, c1, s2, c2]
-        });
-        (
-            nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, c1, -s1, 0.0, s1, c1),
-            nalgebra::Matrix3::new(c2, 0.0, s2, 0.0, 1.0, 0.0, -s2, 0.0, c2),
+        turns_of(
+            *self
+                .0
+                .entry(t.to_bits())
+                .or_insert_with(|| trig(rim_pose(space, t))),
         )
     }
 }
@@ -291,10 +311,7 @@ impl ClearanceSearch {
         });
         ClearanceSearch {
             tilt,
-            turns: points
-                .iter()
-                .map(|(_, p, _)| Solids::rotations(*p))
-                .collect(),
+            turns: points.iter().map(|(_, p, _)| trig(*p)).collect(),
             coarse_turns: coarse.iter().map(|p| Solids::rotations(*p)).collect(),
             space,
             points,
@@ -597,7 +614,7 @@ impl ClearanceSearch {
             let mut at = vec![vec![track; npts]; np];
             let mut seen: Vec<Option<(f64, Pose)>> = vec![None; np];
             for (k, (_, pose, _)) in self.points.iter().enumerate() {
-                let (ra, rb) = &self.turns[k];
+                let (ra, rb) = &turns_of(self.turns[k]);
                 let mut boxes: [Option<Obb>; 23] = [None; 23];
                 for (q, &(i, j)) in pairs.iter().enumerate() {
                     if far[q] {
@@ -744,7 +761,7 @@ impl ClearanceSearch {
                 }
             }
             let k0 = first.0;
-            let (ra, rb) = &self.turns[k0];
+            let (ra, rb) = &turns_of(self.turns[k0]);
             let (bi, bj) = (
                 solids.member_turned(i, ra, rb),
                 solids.member_turned(j, ra, rb),
@@ -769,7 +786,7 @@ impl ClearanceSearch {
                     row[k] = lb - moved;
                     continue;
                 }
-                let (ra, rb) = &self.turns[k];
+                let (ra, rb) = &turns_of(self.turns[k]);
                 let (bi, bj) = (
                     solids.member_turned(i, ra, rb),
                     solids.member_turned(j, ra, rb),
@@ -937,6 +954,21 @@ mod tests {
                         assert_eq!(x.to_bits(), y.to_bits(), "t {t}");
                     }
                 }
+            }
+        }
+    }
+
+    /// Self-consistency: the sweep points' table of sines and cosines gives the rotations
+    /// `Solids::rotations` computes at each point, bit for bit.
+    #[test]
+    fn sweep_point_table_gives_the_computed_rotations() {
+        let search = ClearanceSearch::new(&Workspace::default_cone());
+        assert_eq!(search.turns.len(), search.points.len());
+        for (t, (_, pose, _)) in search.turns.iter().zip(&search.points) {
+            let (a, b) = turns_of(*t);
+            let (ra, rb) = Solids::rotations(*pose);
+            for (x, y) in a.iter().chain(b.iter()).zip(ra.iter().chain(rb.iter())) {
+                assert_eq!(x.to_bits(), y.to_bits(), "{pose:?}");
             }
         }
     }
