@@ -643,8 +643,7 @@ impl<'e, 'p> RunState<'e, 'p> {
                         let col = npose + 2 * p + 1;
                         o.pair[p].as_ref().map(|_| branches::PriorGap {
                             model: &all[col],
-                            // (column-major: the column is one run of the data)
-                            at_points: &at.as_slice()[col * at.nrows()..(col + 1) * at.nrows()],
+                            at_points: at.column(col).data.into_slice(),
                         })
                     })
                     .collect(),
