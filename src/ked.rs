@@ -684,8 +684,8 @@ impl ClearanceConstraint {
             found: Vec::new(),
         });
         // only the rows' members are built
-        let members = self.row_members(&crit);
-        solids.set_members_of(design, &members);
+        let row_members = self.row_members(&crit);
+        solids.set_members_of(design, &row_members);
         let solids = &*solids;
         // the rows near activity: a row's exact value is computed only below the band (an
         // image's is its original's); the solver's linearisation keeps only the rows within

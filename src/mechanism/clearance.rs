@@ -66,8 +66,8 @@ pub struct ClearanceSearch {
     step: [f64; 2],
     pairs: Vec<(usize, usize)>,
     /// A coarse grid of poses covering the workspace within `coarse_spacing_rad` (the far
-    /// pairs' test), as the rotations of A and B there.
-    coarse_turns: Vec<Turns>,
+    /// pairs' test), as the rotations of A and B there ([`Trig`]).
+    coarse_turns: Vec<Trig>,
     coarse_spacing_rad: f64,
     /// The pairs searched: one of each mirror orbit where the workspace is symmetric (every
     /// design is, `solids::orbit`), else all.
@@ -312,7 +312,7 @@ impl ClearanceSearch {
         ClearanceSearch {
             tilt,
             turns: points.iter().map(|(_, p, _)| trig(*p)).collect(),
-            coarse_turns: coarse.iter().map(|p| Solids::rotations(*p)).collect(),
+            coarse_turns: coarse.iter().map(|p| trig(*p)).collect(),
             space,
             points,
             spacing_rad,
@@ -587,7 +587,8 @@ impl ClearanceSearch {
         let mut far = vec![prior.is_empty(); np];
         if prior.is_empty() {
             let slack = 2.0 * reach * self.coarse_spacing_rad;
-            for (ra, rb) in &self.coarse_turns {
+            for t in &self.coarse_turns {
+                let (ra, rb) = &turns_of(*t);
                 let mut boxes: [Option<Obb>; 23] = [None; 23];
                 for (q, &(i, j)) in pairs.iter().enumerate() {
                     if far[q] {
